@@ -1,0 +1,39 @@
+# Top-level config of every dabi-exp app. One concern per group; experiments in conf/experiment/.
+defaults:
+  - source: sim
+  - augment: dabi
+  - window: default
+  - model: bi_act_small
+  - trainer: cpu
+  - eval: default
+  - override hydra/job_logging: default
+  - _self_
+
+# Training/evaluation seed. It never moves the demonstrations (source.seed does), so every job of
+# a sweep trains on the same recordings.
+seed: 0
+
+# Shared cache of generated recordings (keyed by a hash of the source config) and decoded frames.
+cache_dir: ${oc.env:DABI_CACHE,${hydra:runtime.cwd}/outputs/cache}
+
+# Resume training from <run dir>/checkpoints/last.ckpt when it exists.
+resume: false
+
+data:
+  chunk_size: ${model.chunk_size}
+  batch_size: ${model.batch_size}
+  # Episodes held out for validation (by episode, never by frame); 0 trains on every demo.
+  val_fraction: 0.2
+  split_seed: 1234
+  # DataLoader workers; frames are memory-mapped so 0 is fast; forced to 0 inside daemonic
+  # launcher workers, which may not have children.
+  num_workers: 0
+
+hydra:
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.augment}_s${seed}
+  sweep:
+    dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra:runtime.choices.augment}_s${seed}_${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,9 @@
+# How augmented copies are laid out inside one camera period (DESIGN.md §4).
+# ratio: robot samples per camera frame; `auto` infers it from the timestamps' median periods.
+ratio: auto
+# copies: augmented copies per episode; `auto` = ratio (10 for 1000 Hz robot / 100 Hz camera).
+copies: auto
+# stride: spacing of the offsets in robot samples (copies=5, stride=2 spreads 5 copies over 10).
+stride: 1
+# extra: which side of the frame gets the odd sample when the window is even (`after`|`before`).
+extra: after
