@@ -1,0 +1,183 @@
+"""``eval/results.json``: the per-run evaluation results (DESIGN.md §7, contract).
+
+Schema::
+
+    {"method": str, "seed": int,
+     "objects": [{"object": str, "trained": bool,
+                  "trials": [{"seed": int,
+                              "stages": {"open": bool, "pick": bool, "move": bool,
+                                         "place": bool, "close": bool}}]}]}
+
+Extra fields anywhere are kept (e.g. per-trial ``reason``, ``steps``, ``duration_s``). Stage flags
+are cumulative as in the paper's Table II: a stage counts only if every earlier stage did.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Mapping
+
+from dabi_exp.objects import ALL_OBJECTS, OBJECTS
+from dabi_exp.objects import STAGES as _STAGES
+
+STAGES: tuple[str, ...] = tuple(_STAGES)
+RESULTS_RELPATH = Path("eval") / "results.json"
+
+
+def make_cumulative(stages: Mapping[str, Any]) -> dict[str, bool]:
+    """Return ``{stage: bool}`` for every stage in order, where a stage counts only if all earlier
+    stages did (a missing stage counts as not reached). Unknown stage names raise ValueError."""
+    unknown = [k for k in stages if k not in STAGES]
+    if unknown:
+        raise ValueError(f"unknown stage name(s) {unknown}; stages are {list(STAGES)}")
+    out: dict[str, bool] = {}
+    reached = True
+    for stage in STAGES:
+        reached = reached and bool(stages.get(stage, False))
+        out[stage] = reached
+    return out
+
+
+def _type_name(value: Any) -> str:
+    return type(value).__name__
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _require(mapping: Mapping, key: str, kind, where: str, field: str):
+    if key not in mapping:
+        raise ValueError(f"{where}: missing key '{field}'")
+    value = mapping[key]
+    if kind is int:
+        ok = _is_int(value)
+        expected = "an integer"
+    elif kind is bool:
+        ok = isinstance(value, bool)
+        expected = "true/false"
+    elif kind is str:
+        ok = isinstance(value, str) and value != ""
+        expected = "a non-empty string"
+    elif kind is list:
+        ok = isinstance(value, list)
+        expected = "a list"
+    elif kind is dict:
+        ok = isinstance(value, dict)
+        expected = "an object (mapping)"
+    else:  # pragma: no cover - internal misuse
+        raise TypeError(kind)
+    if not ok:
+        raise ValueError(f"{where}: '{field}' must be {expected}, got {_type_name(value)} {value!r}")
+    return value
+
+
+def validate_results(data: Any, where: str) -> dict:
+    """Check ``data`` against the results.json schema and return it (unchanged).
+
+    Raises ValueError whose message starts with ``where`` (usually the file path) and names the
+    field and what is wrong: missing key, wrong type, unknown object, duplicate object, empty
+    trial list, unknown stage, or non-cumulative stage flags (e.g. pick true with open false).
+    """
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: top level must be an object (mapping), got {_type_name(data)}")
+    _require(data, "method", str, where, "method")
+    _require(data, "seed", int, where, "seed")
+    objects = _require(data, "objects", list, where, "objects")
+    seen: set[str] = set()
+    for i, entry in enumerate(objects):
+        at = f"objects[{i}]"
+        if not isinstance(entry, dict):
+            raise ValueError(f"{where}: '{at}' must be an object (mapping), got {_type_name(entry)}")
+        name = _require(entry, "object", str, where, f"{at}.object")
+        if name not in OBJECTS:
+            raise ValueError(
+                f"{where}: '{at}.object' is unknown object {name!r}; known objects are "
+                f"{list(ALL_OBJECTS)}"
+            )
+        if name in seen:
+            raise ValueError(f"{where}: '{at}.object' {name!r} appears more than once")
+        seen.add(name)
+        _require(entry, "trained", bool, where, f"{at}.trained")
+        trials = _require(entry, "trials", list, where, f"{at}.trials")
+        if not trials:
+            raise ValueError(f"{where}: '{at}.trials' ({name}) is empty; need at least one trial")
+        for j, trial in enumerate(trials):
+            tat = f"{at}.trials[{j}]"
+            if not isinstance(trial, dict):
+                raise ValueError(
+                    f"{where}: '{tat}' must be an object (mapping), got {_type_name(trial)}"
+                )
+            _require(trial, "seed", int, where, f"{tat}.seed")
+            stages = _require(trial, "stages", dict, where, f"{tat}.stages")
+            unknown = [k for k in stages if k not in STAGES]
+            if unknown:
+                raise ValueError(
+                    f"{where}: '{tat}.stages' has unknown stage(s) {unknown}; stages are "
+                    f"{list(STAGES)}"
+                )
+            for stage in STAGES:
+                _require(stages, stage, bool, where, f"{tat}.stages.{stage}")
+            for earlier, later in zip(STAGES, STAGES[1:]):
+                if stages[later] and not all(stages[s] for s in STAGES[: STAGES.index(later)]):
+                    missed = next(s for s in STAGES[: STAGES.index(later)] if not stages[s])
+                    raise ValueError(
+                        f"{where}: '{tat}.stages' ({name}) is not cumulative: '{later}' is true "
+                        f"but earlier stage '{missed}' is false (use make_cumulative)"
+                    )
+    return data
+
+
+def write_results(results: dict, path) -> Path:
+    """Validate ``results`` and write it as JSON to ``path`` atomically (tmp file + os.replace),
+    creating parent directories. Returns the path."""
+    path = Path(path)
+    validate_results(results, where=str(path))
+    text = json.dumps(results, indent=2, sort_keys=False) + "\n"
+    atomic_write_text(path, text)
+    return path
+
+
+def load_results(path) -> dict:
+    """Read and validate a results.json. Raises ValueError naming the file on any problem
+    (unreadable, not JSON, schema), FileNotFoundError if it does not exist."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: cannot read: {e}") from e
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON: {e}") from e
+    return validate_results(data, where=str(path))
+
+
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` via a temporary file in the same directory + os.replace, so a
+    reader never sees a half-written file (also safe with concurrent writers: last one wins)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
+
+
+def atomic_write_text(path, text: str) -> Path:
+    return atomic_write_bytes(path, text.encode("utf-8"))
