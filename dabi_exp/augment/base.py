@@ -1,0 +1,110 @@
+"""The augmenter contract (DESIGN.md §4): one episode's timestamps -> index plans, one per copy.
+
+``plan[i]`` is the robot sample paired with camera frame ``i`` in that copy, ``-1`` when the
+frame is dropped from the copy (its window runs off the recording). Plans are cheap index arrays:
+an augmented dataset never copies an image.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+class AugmentConfigError(ValueError):
+    """An augmenter or window parameter is invalid; the message says which and what to change."""
+
+
+def median_period(t: np.ndarray, what: str) -> float:
+    t = np.asarray(t, dtype=np.float64)
+    if t.ndim != 1 or len(t) < 2:
+        raise AugmentConfigError(f"{what} timestamps need at least 2 samples, got shape {t.shape}")
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise AugmentConfigError(f"{what} timestamps are not increasing (median period {dt})")
+    return dt
+
+
+def measured_ratio(robot_t: np.ndarray, frame_t: np.ndarray) -> float:
+    """Robot samples per camera frame, from the median periods of both streams."""
+    return median_period(frame_t, "camera") / median_period(robot_t, "robot")
+
+
+def _parse_auto_or_number(value, key: str, integer: bool):
+    if value is None or (isinstance(value, str) and value == "auto"):
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise AugmentConfigError(f"window.{key} must be 'auto' or a number, got {value!r}")
+    if integer:
+        if float(value) != int(value):
+            raise AugmentConfigError(f"window.{key} must be a whole number, got {value}")
+        value = int(value)
+        if value < 1:
+            raise AugmentConfigError(f"window.{key} must be >= 1, got {value}")
+        return value
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise AugmentConfigError(f"window.{key} must be positive, got {value}")
+    return value
+
+
+class Augmenter(ABC):
+    """Base of every augmenter: subclasses implement :meth:`plans`.
+
+    A user augmenter only needs ``plans``; this base adds the window parameters shared by the
+    built-in methods (``ratio``, ``copies``, ``stride``, ``extra``), validated at construction so
+    a bad config fails when the app starts, not mid-training.
+    """
+
+    #: index-based methods need an integer ratio; timestamp-based ones do not.
+    needs_integer_ratio: bool = True
+
+    def __init__(self, ratio="auto", copies="auto", stride=1, extra="after"):
+        self.ratio = _parse_auto_or_number(ratio, "ratio", integer=False)
+        self.copies = _parse_auto_or_number(copies, "copies", integer=True)
+        stride_value = _parse_auto_or_number(stride, "stride", integer=True)
+        self.stride = 1 if stride_value is None else stride_value
+        if extra not in ("after", "before"):
+            raise AugmentConfigError(f"window.extra must be 'after' or 'before', got {extra!r}")
+        self.extra = extra
+        if self.ratio is not None and self.needs_integer_ratio:
+            self._integer_ratio(self.ratio, "window.ratio")
+
+    # -- helpers shared by the built-in methods ---------------------------------------------
+    def _integer_ratio(self, ratio: float, source: str) -> int:
+        r = round(ratio)
+        if r < 1 or abs(ratio - r) > 1e-2 * max(r, 1):
+            raise AugmentConfigError(
+                f"{type(self).__name__} pairs frames with robot samples by index and needs an "
+                f"integer robot/camera ratio, but {source} is {ratio:.4g}; use augment=nearest "
+                f"(timestamp matching) for non-integer rates"
+            )
+        return int(r)
+
+    def resolve_ratio(self, robot_t: np.ndarray, frame_t: np.ndarray) -> float:
+        """The configured ratio, or the one measured from the timestamps when ``auto``."""
+        if self.ratio is not None:
+            return self._integer_ratio(self.ratio, "window.ratio") if self.needs_integer_ratio \
+                else self.ratio
+        r = measured_ratio(robot_t, frame_t)
+        return self._integer_ratio(r, "the ratio measured from the timestamps (ratio: auto)") \
+            if self.needs_integer_ratio else r
+
+    def n_copies(self, ratio: float) -> int:
+        return self.copies if self.copies is not None else max(1, int(round(ratio)))
+
+    def symmetric_offsets(self, copies: int) -> np.ndarray:
+        """DABI's window: ``-floor((C-1)/2) .. ceil((C-1)/2)`` (``extra: after``), times stride."""
+        n = copies - 1
+        lo, hi = (n // 2, n - n // 2) if self.extra == "after" else (n - n // 2, n // 2)
+        return self.stride * np.arange(-lo, hi + 1, dtype=np.int64)
+
+    @abstractmethod
+    def plans(self, robot_t: np.ndarray, frame_t: np.ndarray) -> list[np.ndarray]:
+        """One int64 array per augmented copy, ``len(frame_t)`` long, robot index or -1."""
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(ratio={self.ratio or 'auto'}, copies={self.copies or 'auto'}, "
+                f"stride={self.stride}, extra={self.extra!r})")

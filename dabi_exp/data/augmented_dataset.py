@@ -1,0 +1,129 @@
+"""The augmented training view (DESIGN.md §4, a contract): every (episode, copy, frame) sample.
+
+A zero-copy view: each copy is an int64 plan over the episode's robot arrays, and images are read
+by index from the episodes' memory-mapped frames, so a 10x augmented dataset costs no more image
+memory than the raw recordings.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from dabi_exp.augment import Augmenter, nearest_index
+from dabi_exp.recording import STATE_DIM, Episode
+
+# Per-dimension std floor: a joint that never moves in the demos must not blow up normalisation.
+MIN_STD = 1e-2
+
+
+class AugmentedDataset(Dataset):
+    """Map-style dataset over every (episode, copy, frame) whose plan entry is not -1.
+
+    Item: ``images`` uint8[n_cams, 3, H, W] (camera frame ``i``), ``state`` float32[15] (follower
+    at ``plan[i]``), ``actions`` float32[k, 15] (leader at ``plan[i+1] .. plan[i+k]``), ``is_pad``
+    bool[k] (past the copy's end or a dropped frame; those actions are zero).
+    """
+
+    def __init__(self, episodes: Sequence[Episode], augmenter: Augmenter, chunk_size: int,
+                 camera_names: Sequence[str] | None = None):
+        if not episodes:
+            raise ValueError("AugmentedDataset: no episodes given")
+        if int(chunk_size) != chunk_size or chunk_size < 1:
+            raise ValueError(f"AugmentedDataset: chunk_size must be an integer >= 1, got {chunk_size}")
+        self.episodes = list(episodes)
+        self.augmenter = augmenter
+        self.chunk_size = int(chunk_size)
+        self.camera_names = list(camera_names or self.episodes[0].cameras)
+        self.image_shape = self._check_cameras()
+        self.plans: list[np.ndarray] = []  # per episode: int64 [copies, frames]
+        self.camera_frame: list[dict[str, np.ndarray]] = []  # reference frame -> each camera's frame
+        index = []
+        for e, ep in enumerate(self.episodes):
+            ref_t = ep.cameras[self.camera_names[0]].t
+            plans = self._checked_plans(ep, ref_t)
+            self.plans.append(plans)
+            self.camera_frame.append({
+                name: np.arange(len(ref_t)) if name == self.camera_names[0]
+                else nearest_index(ep.cameras[name].t, ref_t) for name in self.camera_names})
+            copy, frame = np.nonzero(plans >= 0)
+            index.append(np.column_stack([np.full(len(copy), e), copy, frame]))
+        self.index = np.concatenate(index).astype(np.int64)
+        self.copies_per_episode = [len(p) for p in self.plans]
+
+    def _check_cameras(self) -> tuple[int, int]:
+        shapes = set()
+        for ep in self.episodes:
+            missing = [n for n in self.camera_names if n not in ep.cameras]
+            if missing:
+                raise ValueError(f"episode {ep.name}: camera(s) {missing} missing "
+                                 f"(has {list(ep.cameras)})")
+            shapes |= {ep.cameras[n].image_shape for n in self.camera_names}
+        if len(shapes) != 1:
+            raise ValueError(f"cameras {self.camera_names} must share one frame size to be stacked, "
+                             f"got {sorted(shapes)}")
+        return shapes.pop()
+
+    def _checked_plans(self, ep: Episode, frame_t: np.ndarray) -> np.ndarray:
+        who = type(self.augmenter).__name__
+        plans = self.augmenter.plans(ep.robot_t, frame_t)
+        if not isinstance(plans, (list, tuple)) or not plans:
+            raise ValueError(f"{who}.plans must return a non-empty list of index arrays")
+        out = np.empty((len(plans), len(frame_t)), dtype=np.int64)
+        for c, plan in enumerate(plans):
+            plan = np.asarray(plan)
+            if plan.shape != (len(frame_t),) or not np.issubdtype(plan.dtype, np.integer):
+                raise ValueError(f"{who}.plans: copy {c} must be an integer array of {len(frame_t)} "
+                                 f"entries (one per frame), got {plan.dtype} {list(plan.shape)}")
+            if plan.min() < -1 or plan.max() >= len(ep.robot_t):
+                raise ValueError(f"{who}.plans: copy {c} of episode {ep.name} indexes outside "
+                                 f"[-1, {len(ep.robot_t) - 1}]")
+            out[c] = plan
+        return out
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, idx: int) -> dict[str, torch.Tensor]:
+        e, c, i = self.index[idx]
+        ep = self.episodes[e]
+        plan = self.plans[e][c]
+        k = self.chunk_size
+        future = np.arange(i + 1, i + 1 + k)
+        inside = future < len(plan)
+        robot_idx = np.where(inside, plan[np.minimum(future, len(plan) - 1)], -1)
+        is_pad = robot_idx < 0
+        actions = ep.leader[np.maximum(robot_idx, 0)]
+        actions[is_pad] = 0.0
+        images = np.stack([ep.cameras[n].frames[self.camera_frame[e][n][i]] for n in self.camera_names])
+        return {
+            "images": torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))),
+            "state": torch.from_numpy(ep.follower[plan[i]].copy()),
+            "actions": torch.from_numpy(actions),
+            "is_pad": torch.from_numpy(is_pad),
+        }
+
+    def normalization_stats(self) -> dict[str, np.ndarray]:
+        """Per-dimension mean/std of the follower states and leader actions the samples use."""
+        states, actions = [], []
+        for ep, plans in zip(self.episodes, self.plans):
+            used = plans[plans >= 0]
+            states.append(ep.follower[used])
+            actions.append(ep.leader[used])
+        states_all = np.concatenate(states).astype(np.float64)
+        actions_all = np.concatenate(actions).astype(np.float64)
+        return {
+            "state_mean": states_all.mean(0).astype(np.float32),
+            "state_std": np.maximum(states_all.std(0), MIN_STD).astype(np.float32),
+            "action_mean": actions_all.mean(0).astype(np.float32),
+            "action_std": np.maximum(actions_all.std(0), MIN_STD).astype(np.float32),
+        }
+
+    def describe(self) -> str:
+        return (f"{len(self.episodes)} episodes x {self.copies_per_episode[0]} copies "
+                f"({type(self.augmenter).__name__}) -> {len(self)} samples, "
+                f"cameras {self.camera_names} at {self.image_shape[0]}x{self.image_shape[1]}, "
+                f"chunk {self.chunk_size}, state {STATE_DIM}-d")

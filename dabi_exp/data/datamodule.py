@@ -1,0 +1,90 @@
+"""LightningDataModule over AugmentedDataset: train/val split by episode, normaliser from train."""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+from collections.abc import Sequence
+
+import lightning as L
+import numpy as np
+from torch.utils.data import DataLoader
+
+from dabi_exp.augment import Augmenter
+from dabi_exp.data.augmented_dataset import AugmentedDataset
+from dabi_exp.recording import Episode
+
+log = logging.getLogger(__name__)
+
+
+def split_episodes(n: int, val_fraction: float, seed: int) -> tuple[list[int], list[int]]:
+    """Hold out ``round(n * val_fraction)`` whole episodes (at least 1 when asked, never all)."""
+    if not 0 <= val_fraction < 1:
+        raise ValueError(f"data.val_fraction must be in [0, 1), got {val_fraction}")
+    if val_fraction == 0 or n < 2:
+        return list(range(n)), []
+    n_val = min(max(1, round(n * val_fraction)), n - 1)
+    order = np.random.default_rng(seed).permutation(n)  # its own seed: the split never moves with `seed`
+    return sorted(order[n_val:].tolist()), sorted(order[:n_val].tolist())
+
+
+def effective_workers(requested: int) -> int:
+    """Daemonic processes (e.g. some launcher pools) may not fork children: load in-process there."""
+    if requested > 0 and multiprocessing.current_process().daemon:
+        log.warning("data.num_workers=%d ignored inside a daemonic worker process; using 0", requested)
+        return 0
+    return int(requested)
+
+
+class DabiDataModule(L.LightningDataModule):
+    def __init__(self, episodes: Sequence[Episode], augmenter: Augmenter, chunk_size: int,
+                 batch_size: int, val_fraction: float = 0.2, split_seed: int = 1234,
+                 num_workers: int = 0):
+        super().__init__()
+        if int(batch_size) != batch_size or batch_size < 1:
+            raise ValueError(f"data.batch_size must be an integer >= 1, got {batch_size}")
+        if num_workers < 0:
+            raise ValueError(f"data.num_workers must be >= 0, got {num_workers}")
+        self.episodes = list(episodes)
+        self.augmenter = augmenter
+        self.chunk_size = int(chunk_size)
+        self.batch_size = int(batch_size)
+        self.num_workers = int(num_workers)
+        self.train_idx, self.val_idx = split_episodes(len(self.episodes), val_fraction, split_seed)
+        self.train_dataset: AugmentedDataset | None = None
+        self.val_dataset: AugmentedDataset | None = None
+        self.stats: dict[str, np.ndarray] | None = None
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.train_dataset is not None:
+            return
+        self.train_dataset = AugmentedDataset([self.episodes[i] for i in self.train_idx],
+                                              self.augmenter, self.chunk_size)
+        if self.val_idx:
+            self.val_dataset = AugmentedDataset([self.episodes[i] for i in self.val_idx],
+                                                self.augmenter, self.chunk_size,
+                                                camera_names=self.train_dataset.camera_names)
+        self.stats = self.train_dataset.normalization_stats()
+
+    @property
+    def camera_names(self) -> list[str]:
+        self.setup()
+        return self.train_dataset.camera_names
+
+    @property
+    def image_shape(self) -> tuple[int, int]:
+        self.setup()
+        return self.train_dataset.image_shape
+
+    def _loader(self, dataset: AugmentedDataset, shuffle: bool) -> DataLoader:
+        workers = effective_workers(self.num_workers)
+        return DataLoader(dataset, batch_size=self.batch_size, shuffle=shuffle, num_workers=workers,
+                          persistent_workers=workers > 0, drop_last=False)
+
+    def train_dataloader(self) -> DataLoader:
+        self.setup()
+        return self._loader(self.train_dataset, shuffle=True)
+
+    def val_dataloader(self):
+        self.setup()
+        return [] if self.val_dataset is None else self._loader(self.val_dataset, shuffle=False)
