@@ -1,0 +1,19 @@
+# Rollouts of the trained policy in the PyBullet Put-in-Drawer sim (Table II protocol).
+enabled: true
+# Objects to evaluate, in table order (default: the 8 objects of Table I, trained and untrained).
+objects: [foam_ball, red_bouncy, pink_bouncy, black_bouncy, table_tennis, bottle_cap, eye_cream, glue_jar]
+# Trials per object (the paper evaluated each object 5 times).
+trials: 5
+# Evaluation seeds are base_seed + 1000 * seed + trial: disjoint from every demo seed (which are
+# below base_seed) and moved by the top-level `seed`.
+base_seed: 1000000
+# Time limit of one rollout in seconds of sim time.
+max_seconds: 30
+# Temporal ensembling of overlapping action chunks (weights exp(-m * i), oldest first).
+temporal_ensemble: true
+ensemble_m: 0.01
+# Write an mp4 (overhead | gripper) of these trial indices for every object; [] for none.
+video_trials: []
+# Rollouts in parallel processes (1 = in the job's own process; sweeps already run jobs in parallel).
+workers: 1
+device: cpu

@@ -1,0 +1,35 @@
+"""`python -m dabi_exp.record [overrides]`: write sim demos, or validate real recordings.
+
+    python -m dabi_exp.record source=sim source.root=DIR source.objects=[foam_ball,glue_jar]
+    python -m dabi_exp.record source=real source.root=DIR
+"""
+
+from __future__ import annotations
+
+import sys
+
+import hydra
+from omegaconf import DictConfig
+
+from dabi_exp.recording import RecordingError, load_dataset, load_dataset_info
+from dabi_exp.source import prepare_recordings
+from dabi_exp.source.summary import summarize
+
+
+def record(cfg: DictConfig) -> str:
+    root = prepare_recordings(cfg.source, cfg.cache_dir)
+    episodes = load_dataset(root, progress=True)
+    return summarize(root, episodes, load_dataset_info(root))
+
+
+@hydra.main(config_path="../conf", config_name="record", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        print(record(cfg))
+    except (RecordingError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

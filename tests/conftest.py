@@ -1,0 +1,14 @@
+import os
+
+import pytest
+
+# Keep the 2-core machine responsive while tests run in parallel with other work.
+os.environ.setdefault("OMP_NUM_THREADS", "2")
+
+
+@pytest.fixture
+def synthetic_root(tmp_path):
+    """A small real-format dataset of 2 episodes (2 s, two 48x64 cameras)."""
+    from dabi_exp.source.synthetic import write_synthetic_dataset
+
+    return write_synthetic_dataset(tmp_path / "rec", n_episodes=2, duration=2.0, image_shape=(48, 64))

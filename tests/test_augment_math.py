@@ -1,0 +1,142 @@
+"""The offsets of every method, pinned exactly (DESIGN.md §4), and their property invariants."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dabi_exp.augment import AugmentConfigError, Dabi, Downsample, Forward, Nearest
+
+
+def streams(ratio: int, frames: int = 20, start: int = 0):
+    robot_t = np.arange(frames * ratio + 1) / (100.0 * ratio)
+    frame_t = (start + ratio * np.arange(frames)) / (100.0 * ratio)
+    return robot_t, frame_t
+
+
+def offsets(aug, ratio):
+    """Offsets relative to the aligned sample, read off an interior frame of each plan."""
+    robot_t, frame_t = streams(ratio)
+    i = 10
+    return [int(p[i] - i * ratio) for p in aug.plans(robot_t, frame_t)]
+
+
+@pytest.mark.parametrize("ratio", [10, 4, 5])
+def test_downsample_is_one_copy_at_zero(ratio):
+    assert offsets(Downsample(), ratio) == [0]
+
+
+@pytest.mark.parametrize("ratio,expected", [
+    (10, list(range(10))), (4, [0, 1, 2, 3]), (5, [0, 1, 2, 3, 4])])
+def test_forward_runs_until_next_frame(ratio, expected):
+    assert offsets(Forward(), ratio) == expected
+
+
+@pytest.mark.parametrize("ratio,extra,expected", [
+    (10, "after", [-4, -3, -2, -1, 0, 1, 2, 3, 4, 5]),
+    (10, "before", [-5, -4, -3, -2, -1, 0, 1, 2, 3, 4]),
+    (4, "after", [-1, 0, 1, 2]),
+    (4, "before", [-2, -1, 0, 1]),
+    (5, "after", [-2, -1, 0, 1, 2]),   # odd copies: symmetric, extra has no effect
+    (5, "before", [-2, -1, 0, 1, 2]),
+])
+def test_dabi_symmetric_window(ratio, extra, expected):
+    assert offsets(Dabi(extra=extra), ratio) == expected
+
+
+@pytest.mark.parametrize("copies,stride,extra,method,expected", [
+    (5, 2, "after", Dabi, [-4, -2, 0, 2, 4]),
+    (4, 2, "after", Dabi, [-2, 0, 2, 4]),
+    (4, 2, "before", Dabi, [-4, -2, 0, 2]),
+    (5, 2, "after", Forward, [0, 2, 4, 6, 8]),
+    (3, 3, "after", Forward, [0, 3, 6]),
+    (1, 1, "after", Dabi, [0]),
+    (2, 1, "after", Dabi, [0, 1]),
+    (2, 1, "before", Dabi, [-1, 0]),
+])
+def test_copies_and_stride(copies, stride, extra, method, expected):
+    assert offsets(method(copies=copies, stride=stride, extra=extra), 10) == expected
+
+
+@pytest.mark.parametrize("ratio", [10, 4, 5])
+def test_nearest_matches_dabi_on_synchronised_streams(ratio):
+    robot_t, frame_t = streams(ratio)
+    for a, b in zip(Nearest().plans(robot_t, frame_t), Dabi().plans(robot_t, frame_t)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_dabi_gives_ten_copies_and_drops_frames_off_the_ends():
+    robot_t, frame_t = streams(10, frames=5)
+    plans = Dabi().plans(robot_t, frame_t)
+    assert len(plans) == 10  # N + 1 = R copies: 5 demos -> 50
+    assert plans[0][0] == -1  # offset -4 before the first robot sample
+    assert plans[9][-1] == 45  # offset +5 at the last frame (40 + 5) is still recorded
+
+
+def test_anchor_follows_a_late_camera_start():
+    robot_t, frame_t = streams(10, start=3)
+    assert Downsample().plans(robot_t, frame_t)[0][:3].tolist() == [3, 13, 23]
+
+
+def test_explicit_ratio_overrides_measurement():
+    robot_t, frame_t = streams(10)
+    assert len(Dabi(ratio=10, copies=3).plans(robot_t, frame_t)) == 3
+    assert Forward(ratio=5).plans(robot_t, frame_t)[0][:3].tolist() == [0, 5, 10]
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"copies": 0}, "window.copies must be >= 1"),
+    ({"copies": 2.5}, "window.copies must be a whole number"),
+    ({"stride": 0}, "window.stride must be >= 1"),
+    ({"extra": "middle"}, "window.extra"),
+    ({"ratio": 2.5}, "augment=nearest"),
+    ({"ratio": -1}, "window.ratio must be positive"),
+    ({"ratio": "ten"}, "window.ratio must be 'auto' or a number"),
+])
+def test_bad_window_parameters_fail_at_construction(kwargs, match):
+    with pytest.raises(AugmentConfigError, match=match):
+        Dabi(**kwargs)
+
+
+def test_non_integer_measured_ratio_points_to_nearest():
+    robot_t = np.arange(1000) / 1000.0
+    frame_t = np.arange(30) * 0.0265  # 26.5 samples per frame
+    with pytest.raises(AugmentConfigError, match="augment=nearest"):
+        Dabi().plans(robot_t, frame_t)
+    plans = Nearest().plans(robot_t, frame_t)
+    assert len(plans) == 26 or len(plans) == 27  # round(26.5) copies by default
+
+
+@settings(max_examples=60, deadline=None)
+@given(ratio=st.integers(2, 12), frames=st.integers(2, 40), copies=st.integers(1, 12),
+       stride=st.integers(1, 3), extra=st.sampled_from(["after", "before"]),
+       method=st.sampled_from([Downsample, Forward, Dabi, Nearest]))
+def test_plans_in_range_and_monotone(ratio, frames, copies, stride, extra, method):
+    robot_t, frame_t = streams(ratio, frames)
+    kwargs = {} if method is Downsample else {"copies": copies, "stride": stride, "extra": extra}
+    plans = method(**kwargs).plans(robot_t, frame_t)
+    assert len(plans) == (1 if method is Downsample else copies)
+    for plan in plans:
+        assert plan.dtype == np.int64 and plan.shape == frame_t.shape
+        assert ((plan == -1) | ((plan >= 0) & (plan < len(robot_t)))).all()
+        valid = plan[plan >= 0]
+        assert (np.diff(valid) > 0).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), jitter=st.floats(0.0, 0.4), drop=st.floats(0.0, 0.3))
+def test_nearest_picks_the_nearest_sample_under_jitter(seed, jitter, drop):
+    rng = np.random.default_rng(seed)
+    robot_t = np.cumsum(rng.uniform(0.9e-3, 1.1e-3, 2000))  # jittery 1 kHz clock
+    frame_t = np.arange(1, 18) * 0.01 + rng.uniform(-jitter, jitter, 17) * 0.01
+    frame_t = np.sort(frame_t[rng.uniform(size=17) >= drop])  # dropped frames
+    if len(frame_t) < 2 or np.any(np.diff(frame_t) <= 0):
+        return
+    aug = Nearest(ratio=10)
+    dt = np.median(np.diff(robot_t))
+    for j, plan in zip(aug.symmetric_offsets(10), aug.plans(robot_t, frame_t)):
+        target = frame_t + j * dt
+        brute = np.abs(robot_t[None, :] - target[:, None]).argmin(1)
+        inside = (target >= robot_t[0] - dt / 2) & (target <= robot_t[-1] + dt / 2)
+        np.testing.assert_array_equal(plan[inside], brute[inside])
+        assert (plan[~inside] == -1).all()
