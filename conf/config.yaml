@@ -13,8 +13,15 @@ defaults:
 # a sweep trains on the same recordings.
 seed: 0
 
+# The augment choice's name: it labels results.json and every table column (a user's own
+# augmenter's name flows in by itself).
+method: ${hydra:runtime.choices.augment}
+
 # Shared cache of generated recordings (keyed by a hash of the source config) and decoded frames.
 cache_dir: ${oc.env:DABI_CACHE,${hydra:runtime.cwd}/outputs/cache}
+
+# torch threads of this job; auto = the machine's cores shared by the launcher's parallel jobs.
+threads: auto
 
 # Resume training from <run dir>/checkpoints/last.ckpt when it exists.
 resume: false
@@ -30,6 +37,10 @@ data:
   num_workers: 0
 
 hydra:
+  callbacks:
+    # At the end of a multirun: table2.{md,csv,tex,png} at the sweep root.
+    table2:
+      _target_: dabi_exp.report.callback.Table2Callback
   run:
     dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.augment}_s${seed}
   sweep:

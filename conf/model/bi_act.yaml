@@ -1,0 +1,26 @@
+# Bi-ACT, paper family (model=bi_act). Bi-ACT (Buamanee et al. 2024) does not publish its training
+# hyperparameters; values marked [ACT] are ACT's published defaults (Zhao et al. 2023, ALOHA),
+# taken as the assumption. [Bi-ACT] = stated in the Bi-ACT/DABI papers.
+name: bi_act
+chunk_size: 100           # [ACT] k; Bi-ACT's k is unpublished (assumption). Actions at camera rate (100 Hz).
+batch_size: 8             # [ACT]
+lr: 1.0e-5                # [ACT] transformer + heads
+weight_decay: 1.0e-4      # [ACT] AdamW
+kl_weight: 10.0           # [ACT] beta
+hidden_dim: 512           # [ACT]
+dim_feedforward: 3200     # [ACT]
+enc_layers: 4             # [ACT]
+dec_layers: 1             # [ACT] ACT configured 7 but its code used only the first decoder layer's output
+style_enc_layers: 4       # [ACT] CVAE style-encoder depth = enc_layers
+nheads: 8                 # [ACT]
+dropout: 0.1              # [ACT]
+latent_dim: 32            # [ACT]
+state_dim: 15             # [Bi-ACT] follower [angle x5, velocity x5, torque x5]
+action_dim: 15            # [Bi-ACT] leader, same layout
+temporal_ensemble_m: 0.01 # [ACT] inference weights exp(-m*i), i = 0 the oldest prediction
+backbone:
+  name: resnet18          # [Bi-ACT] ResNet-18 (layer4 + 1x1 conv to hidden_dim), frozen batch norm
+  # Local torchvision resnet18 state-dict file (e.g. resnet18-f37072fd.pth); null = random init.
+  # ACT starts from ImageNet weights; nothing is downloaded here, so provide the file yourself.
+  weights: null
+  lr: 1.0e-5              # [ACT] lr_backbone

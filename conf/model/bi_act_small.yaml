@@ -1,0 +1,26 @@
+# Bi-ACT sized for CPU runs (model=bi_act_small; the default): same architecture and loss, a small
+# CNN backbone, a narrower/shallower transformer and a shorter chunk. Sized to train at >= 5 it/s at
+# batch 8, 2 cameras x 96x128 on 2 CPU cores (see benchmarks/train_throughput.py). None of these
+# values come from the papers; lr is raised because the model is small and trained from scratch.
+name: bi_act_small
+chunk_size: 20            # 0.2 s at 100 Hz
+batch_size: 8
+lr: 1.0e-4
+weight_decay: 1.0e-4
+kl_weight: 10.0
+hidden_dim: 128
+dim_feedforward: 512
+enc_layers: 2
+dec_layers: 1
+style_enc_layers: 2
+nheads: 8
+dropout: 0.1
+latent_dim: 32
+state_dim: 15
+action_dim: 15
+temporal_ensemble_m: 0.01
+backbone:
+  name: small_cnn         # 4 stride-2 conv stages: 96x128 -> 6x8 tokens per camera
+  channels: [32, 64, 96, 128]
+  weights: null           # only for resnet18
+  lr: 1.0e-4

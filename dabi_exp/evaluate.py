@@ -1,0 +1,61 @@
+"""`python -m dabi_exp.evaluate checkpoint=PATH [overrides]`: rollouts of a trained policy.
+
+Writes ``<run>/eval/results.json`` (or ``out_dir``) and prints the run's per-stage table.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from dabi_exp.recording import RecordingError
+
+log = logging.getLogger(__name__)
+
+
+def run_dir_of(checkpoint: Path) -> Path | None:
+    """``<run>/checkpoints/x.ckpt`` -> ``<run>`` when that looks like a run dir."""
+    run = checkpoint.parent.parent
+    return run if checkpoint.parent.name == "checkpoints" else None
+
+
+def evaluate(cfg: DictConfig) -> dict:
+    from dabi_exp.evaluation.evaluator import evaluate_checkpoint
+    from dabi_exp.report.aggregate import collect
+    from dabi_exp.report.render import format_markdown
+
+    checkpoint = Path(str(cfg.checkpoint)).expanduser()
+    if not checkpoint.is_file():
+        raise ValueError(f"checkpoint={checkpoint}: no such file")
+    run = run_dir_of(checkpoint)
+    source_cfg, method = cfg.source, "policy"
+    if run is not None and (run / "config_resolved.yaml").is_file():
+        trained = OmegaConf.load(run / "config_resolved.yaml")
+        method = str(trained.get("method", method))
+        if cfg.use_run_source:
+            source_cfg = trained.source
+    if str(source_cfg.get("kind")) != "sim":
+        raise ValueError("evaluation rolls out in the sim: use source=sim (this checkpoint was trained "
+                         f"on source={source_cfg.get('kind')}; add use_run_source=false)")
+    out_dir = Path(str(cfg.out_dir)) if cfg.out_dir else (run / "eval" if run else checkpoint.parent / "eval")
+    results = evaluate_checkpoint(checkpoint, source_cfg, cfg.eval, out_dir, method=method, seed=int(cfg.seed))
+    table_dir = out_dir.parent if out_dir.name == "eval" else out_dir
+    print(format_markdown(collect([table_dir])))
+    return results
+
+
+@hydra.main(config_path="../conf", config_name="evaluate", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        evaluate(cfg)
+    except (RecordingError, ValueError) as e:
+        log.error("%s", e)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

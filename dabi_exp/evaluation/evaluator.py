@@ -1,0 +1,99 @@
+"""Evaluate a trained policy: every object x trial in the sim -> ``eval/results.json``.
+
+Trial seeds are ``eval.base_seed + 1000 * seed + trial``: disjoint from the demo seeds (all below
+``base_seed``), moved by the top-level training seed, and identical across methods so every
+method faces the same object poses.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig
+from tqdm import tqdm
+
+from dabi_exp.evaluation.rollout import run_trial
+from dabi_exp.evaluation.video import RolloutVideo
+from dabi_exp.objects import OBJECTS, check_object_names
+from dabi_exp.report.results import write_results
+
+log = logging.getLogger(__name__)
+
+
+def check_eval_cfg(eval_cfg: DictConfig) -> None:
+    check_object_names(eval_cfg.objects, "eval.objects")
+    if int(eval_cfg.trials) < 1:
+        raise ValueError(f"eval.trials must be >= 1, got {eval_cfg.trials}")
+    if float(eval_cfg.max_seconds) <= 0:
+        raise ValueError(f"eval.max_seconds must be positive, got {eval_cfg.max_seconds}")
+    if not 0 <= float(eval_cfg.ensemble_m):
+        raise ValueError(f"eval.ensemble_m must be >= 0, got {eval_cfg.ensemble_m}")
+
+
+def trial_seed(eval_cfg: DictConfig, seed: int, trial: int) -> int:
+    return int(eval_cfg.base_seed) + 1000 * int(seed) + int(trial)
+
+
+def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig,
+                        out_dir: str | Path, method: str, seed: int) -> dict:
+    """Run every rollout and write ``out_dir/results.json``; returns the results dict."""
+    from dabi_exp.policy.inference import TemporalEnsembler, load_policy
+    from dabi_exp.source.sim.env import PutInDrawerEnv
+
+    check_eval_cfg(eval_cfg)
+    out_dir = Path(out_dir)
+    policy = load_policy(checkpoint, device=str(eval_cfg.get("device", "cpu")))
+    env = PutInDrawerEnv(source_cfg)
+    camera_hz = float(source_cfg.camera_hz)
+    max_steps = int(round(float(eval_cfg.max_seconds) * camera_hz))
+    stall = eval_cfg.get("stall_seconds")
+    stall_steps = int(round(float(stall) * camera_hz)) if stall else None
+    video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
+    objects = list(eval_cfg.objects)
+    trials = int(eval_cfg.trials)
+    results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint), "objects": []}
+    latencies: list[float] = []
+    t0 = time.perf_counter()
+    try:
+        bar = tqdm(total=len(objects) * trials, desc=f"evaluate {method}", unit="trial")
+        for name in objects:
+            entry = {"object": name, "trained": OBJECTS[name].trained, "trials": []}
+            for trial in range(trials):
+                ensembler = TemporalEnsembler(policy.chunk_size, m=float(eval_cfg.ensemble_m)) \
+                    if eval_cfg.temporal_ensemble else None
+                video = RolloutVideo(out_dir / "videos" / f"{name}_trial{trial}.mp4", policy.camera_names,
+                                     camera_hz) if trial in video_trials else None
+                outcome = run_trial(env, policy, ensembler, name, trial_seed(eval_cfg, seed, trial),
+                                    max_steps, stall_steps, frame_sink=video)
+                if video is not None:
+                    video.close()
+                latencies.extend(outcome.inference_ms)
+                entry["trials"].append(outcome.as_json())
+                bar.set_postfix(object=name, reached=_reached(outcome.stages), refresh=False)
+                bar.update()
+            results["objects"].append(entry)
+        bar.close()
+    finally:
+        env.close()
+    wall = time.perf_counter() - t0
+    n_trials = len(objects) * trials
+    lat = np.asarray(latencies) if latencies else np.zeros(1)
+    results["timing"] = {
+        "wall_seconds": round(wall, 2),
+        "rollouts_per_minute": round(60.0 * n_trials / wall, 2) if wall > 0 else None,
+        "inference_ms_mean": round(float(lat.mean()), 3),
+        "inference_ms_p95": round(float(np.percentile(lat, 95)), 3),
+        "camera_period_ms": round(1e3 / camera_hz, 3),
+    }
+    write_results(results, out_dir / "results.json")
+    log.info("Evaluation: %d trials in %.1f s (%.1f rollouts/min), inference %.2f ms/step mean",
+             n_trials, wall, results["timing"]["rollouts_per_minute"] or 0, lat.mean())
+    return results
+
+
+def _reached(stages: dict) -> str:
+    done = [s for s, ok in stages.items() if ok]
+    return done[-1] if done else "none"

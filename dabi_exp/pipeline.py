@@ -1,0 +1,91 @@
+"""The study's pipeline as plain functions: record (cached) -> train -> evaluate -> this run's table.
+
+``dabi_exp.train`` is a thin Hydra entry point around :func:`run_pipeline`; tests call the same
+functions with composed configs.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from hydra.errors import InstantiationException
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from dabi_exp.augment import Augmenter
+from dabi_exp.recording import load_dataset
+from dabi_exp.report.results import atomic_write_text
+from dabi_exp.source import prepare_recordings, source_kind
+
+log = logging.getLogger(__name__)
+
+
+def build_augmenter(augment_cfg: DictConfig) -> Augmenter:
+    """Instantiate ``augment`` (window parameters already interpolated) and check its type."""
+    if "_target_" not in augment_cfg:
+        raise ValueError("augment: the config has no _target_ (a conf/augment/<name>.yaml must name "
+                         "the augmenter class)")
+    try:
+        augmenter = instantiate(augment_cfg)
+    except InstantiationException as e:
+        # surface the augmenter's own message (e.g. "window.copies must be >= 1") without
+        # Hydra's wrapping; anything else (an import error of a user's class) is re-raised as is
+        if isinstance(e.__cause__, ValueError):
+            raise ValueError(f"augment ({augment_cfg._target_}): {e.__cause__}") from None
+        raise ValueError(f"augment: could not build {augment_cfg._target_}: {e}") from None
+    if not callable(getattr(augmenter, "plans", None)):
+        raise ValueError(f"augment: {augment_cfg._target_} has no plans(robot_t, frame_t) method")
+    return augmenter
+
+
+def check_config(cfg: DictConfig) -> Augmenter:
+    """Everything that can be checked before any recording or training starts."""
+    kind = source_kind(cfg.source)
+    augmenter = build_augmenter(cfg.augment)
+    if cfg.eval.enabled and kind == "sim":
+        from dabi_exp.evaluation.evaluator import check_eval_cfg
+
+        check_eval_cfg(cfg.eval)
+    return augmenter
+
+
+def write_resolved_config(cfg: DictConfig, run_dir: Path) -> Path:
+    return atomic_write_text(Path(run_dir) / "config_resolved.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+
+
+def run_pipeline(cfg: DictConfig, run_dir: str | Path) -> dict | None:
+    """Run one job of the study in ``run_dir``; returns the evaluation results (None if skipped)."""
+    from dabi_exp.data import DabiDataModule
+    from dabi_exp.policy.training import train_policy
+
+    import torch
+
+    from dabi_exp.threads import job_threads, launcher_jobs
+
+    run_dir = Path(run_dir)
+    augmenter = check_config(cfg)
+    torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
+    write_resolved_config(cfg, run_dir)
+    root = prepare_recordings(cfg.source, cfg.cache_dir)
+    episodes = load_dataset(root, progress=True)
+    datamodule = DabiDataModule(episodes, augmenter, chunk_size=cfg.data.chunk_size,
+                                batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
+                                split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers)
+    datamodule.setup()  # plan errors (e.g. a non-integer ratio) surface before training
+    log.info("Method %s: %s", cfg.method, datamodule.train_dataset.describe())
+    checkpoint = train_policy(cfg, datamodule, run_dir, resume=bool(cfg.resume))
+    if not cfg.eval.enabled:
+        log.info("eval.enabled=false: skipping evaluation")
+        return None
+    if source_kind(cfg.source) != "sim":
+        log.info("source=%s cannot be simulated: evaluate %s on the robot", cfg.source.kind, checkpoint)
+        return None
+    from dabi_exp.evaluation.evaluator import evaluate_checkpoint
+    from dabi_exp.report.aggregate import collect
+    from dabi_exp.report.render import format_markdown
+
+    results = evaluate_checkpoint(checkpoint, cfg.source, cfg.eval, run_dir / "eval",
+                                  method=str(cfg.method), seed=int(cfg.seed))
+    print(format_markdown(collect([run_dir])))
+    return results

@@ -1,0 +1,36 @@
+"""`python -m dabi_exp.train [overrides]`: record if needed -> train Bi-ACT -> evaluate -> table.
+
+    python -m dabi_exp.train experiment=table2_smoke
+    python -m dabi_exp.train -m experiment=table2_quick augment=downsample,forward,dabi
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from dabi_exp.pipeline import run_pipeline
+from dabi_exp.recording import RecordingError
+
+log = logging.getLogger(__name__)
+
+
+@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        run_pipeline(cfg, HydraConfig.get().runtime.output_dir)
+    except (RecordingError, ValueError) as e:
+        # a config or data error: say what is wrong, no traceback (in a sweep, Hydra records the
+        # failed job and goes on with the others)
+        log.error("%s", e)
+        if HydraConfig.get().mode.name == "RUN":
+            sys.exit(2)
+        raise
+
+
+if __name__ == "__main__":
+    main()
