@@ -6,8 +6,9 @@ defaults:
   - model: bi_act_small
   - trainer: cpu
   - eval: default
-  - override hydra/job_logging: default
   - _self_
+  # conf/experiment/<name>.yaml: versioned override files applied last (table2_smoke, ...)
+  - experiment: null
 
 # Training/evaluation seed. It never moves the demonstrations (source.seed does), so every job of
 # a sweep trains on the same recordings.

@@ -4,6 +4,8 @@ enabled: true
 objects: [foam_ball, red_bouncy, pink_bouncy, black_bouncy, table_tennis, bottle_cap, eye_cream, glue_jar]
 # Trials per object (the paper evaluated each object 5 times).
 trials: 5
+# end a trial whose stages have not advanced for this many seconds; null = only the time limit
+stall_seconds: null
 # Evaluation seeds are base_seed + 1000 * seed + trial: disjoint from every demo seed (which are
 # below base_seed) and moved by the top-level `seed`.
 base_seed: 1000000
@@ -14,6 +16,4 @@ temporal_ensemble: true
 ensemble_m: 0.01
 # Write an mp4 (overhead | gripper) of these trial indices for every object; [] for none.
 video_trials: []
-# Rollouts in parallel processes (1 = in the job's own process; sweeps already run jobs in parallel).
-workers: 1
 device: cpu

@@ -80,9 +80,9 @@ scene:
   finger_sync_stiffness: 800.0  # N/m coupling that mirrors the two fingers
   finger_sync_damping: 8.0  # N s/m
   solver_iterations: 50
-  overhead_eye: [0.16, 0.0, 0.55]  # m
-  overhead_target: [0.16, 0.0, 0.0]
-  overhead_fov: 55.0  # deg (vertical)
-  gripper_cam_mount: [0.03, 0.0, 0.035]  # m in the wrist (link5) frame: on top of the palm
-  gripper_cam_tilt_deg: 25.0  # tilt from the tool axis towards the fingers
+  overhead_eye: [0.15, 0.0, 0.45]  # m
+  overhead_target: [0.15, 0.0, 0.0]
+  overhead_fov: 50.0  # deg (vertical)
+  gripper_cam_mount: [0.07, 0.0, 0.03]  # m in the wrist (link5) frame: on top of the palm
+  gripper_cam_tilt_deg: 20.0  # tilt from the tool axis towards the fingers
   gripper_fov: 75.0

@@ -1,0 +1,61 @@
+"""The real configs compose, with CPU-sized overrides, and bad choices fail at start."""
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
+
+from dabi_exp.pipeline import build_augmenter, check_config
+
+CONF = str(Path(__file__).resolve().parents[1] / "conf")
+
+
+def make_cfg(overrides=(), name="config"):
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose(name, overrides=list(overrides), return_hydra_config=True)
+    OmegaConf.set_readonly(cfg.hydra, False)
+    return cfg
+
+
+@pytest.mark.parametrize("method,cls", [("downsample", "Downsample"), ("forward", "Forward"),
+                                        ("dabi", "Dabi"), ("nearest", "Nearest")])
+def test_every_augment_choice_builds(method, cls):
+    cfg = make_cfg([f"augment={method}"])
+    assert type(build_augmenter(cfg.augment)).__name__ == cls
+
+
+@pytest.mark.parametrize("experiment", ["table2_smoke", "table2_quick", "table2_paper"])
+def test_experiments_compose(experiment):
+    cfg = make_cfg([f"experiment={experiment}"])
+    assert cfg.trainer.max_steps > 0 and cfg.eval.trials >= 1
+    assert cfg.hydra.sweeper.params.augment == "downsample,forward,dabi"
+    assert cfg.data.chunk_size == cfg.model.chunk_size
+
+
+def test_window_parameters_flow_into_the_augmenter():
+    aug = build_augmenter(make_cfg(["augment=dabi", "window.copies=5", "window.stride=2",
+                                    "window.extra=before"]).augment)
+    assert (aug.copies, aug.stride, aug.extra) == (5, 2, "before")
+
+
+@pytest.mark.parametrize("overrides,match", [
+    (["window.copies=0"], "window.copies must be >= 1"),
+    (["window.ratio=2.5"], "augment=nearest"),
+    (["window.extra=middle"], "window.extra"),
+    (["eval.objects=[foam_ball,teapot]"], "eval.objects: unknown object"),
+    (["eval.trials=0"], "eval.trials"),
+    (["source.kind=video"], "source.kind"),
+])
+def test_bad_config_fails_before_any_work(overrides, match):
+    with pytest.raises(ValueError, match=match):
+        check_config(make_cfg(overrides))
+
+
+def test_unknown_method_is_a_hydra_error_listing_the_options():
+    from hydra.errors import MissingConfigException
+
+    with pytest.raises(MissingConfigException, match="augment"):
+        make_cfg(["augment=bogus"])
