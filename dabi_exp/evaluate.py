@@ -25,8 +25,7 @@ def run_dir_of(checkpoint: Path) -> Path | None:
 
 def evaluate(cfg: DictConfig) -> dict:
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
-    from dabi_exp.report.aggregate import collect
-    from dabi_exp.report.render import format_markdown
+    from dabi_exp.report import run_table
 
     checkpoint = Path(str(cfg.checkpoint)).expanduser()
     if not checkpoint.is_file():
@@ -44,7 +43,7 @@ def evaluate(cfg: DictConfig) -> dict:
     out_dir = Path(str(cfg.out_dir)) if cfg.out_dir else (run / "eval" if run else checkpoint.parent / "eval")
     results = evaluate_checkpoint(checkpoint, source_cfg, cfg.eval, out_dir, method=method, seed=int(cfg.seed))
     table_dir = out_dir.parent if out_dir.name == "eval" else out_dir
-    print(format_markdown(collect([table_dir])))
+    print(run_table(table_dir))
     return results
 
 

@@ -82,10 +82,9 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path) -> dict | None:
         log.info("source=%s cannot be simulated: evaluate %s on the robot", cfg.source.kind, checkpoint)
         return None
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
-    from dabi_exp.report.aggregate import collect
-    from dabi_exp.report.render import format_markdown
+    from dabi_exp.report import run_table
 
     results = evaluate_checkpoint(checkpoint, cfg.source, cfg.eval, run_dir / "eval",
                                   method=str(cfg.method), seed=int(cfg.seed))
-    print(format_markdown(collect([run_dir])))
+    print(run_table(run_dir))
     return results

@@ -1,0 +1,32 @@
+"""Results files, aggregation and Table II reports (DESIGN.md §7).
+
+- :mod:`.results`: the ``eval/results.json`` schema (validate / make_cumulative / write / load);
+- :mod:`.paper`: the paper's Table II as data;
+- :mod:`.aggregate`: run / sweep dirs -> :class:`~.aggregate.Collection` (numbers, problems);
+- :mod:`.render`: table2.md / .csv / .tex / .png;
+- :mod:`.callback`: the Hydra callback writing the sweep's tables (imports hydra; not re-exported).
+"""
+
+from dabi_exp.report.aggregate import Collection, collect, wilson_interval
+from dabi_exp.report.render import format_markdown, run_table, write_tables
+from dabi_exp.report.results import (
+    STAGES,
+    load_results,
+    make_cumulative,
+    validate_results,
+    write_results,
+)
+
+__all__ = [
+    "STAGES",
+    "Collection",
+    "collect",
+    "format_markdown",
+    "load_results",
+    "make_cumulative",
+    "run_table",
+    "validate_results",
+    "wilson_interval",
+    "write_results",
+    "write_tables",
+]

@@ -17,8 +17,9 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from dabi_exp.objects import ALL_OBJECTS, OBJECTS
 from dabi_exp.objects import STAGES as _STAGES
@@ -83,7 +84,9 @@ def validate_results(data: Any, where: str) -> dict:
     trial list, unknown stage, or non-cumulative stage flags (e.g. pick true with open false).
     """
     if not isinstance(data, dict):
-        raise ValueError(f"{where}: top level must be an object (mapping), got {_type_name(data)}")
+        raise ValueError(  # noqa: TRY004 - one error type for every schema problem
+            f"{where}: top level must be an object (mapping), got {_type_name(data)}"
+        )
     _require(data, "method", str, where, "method")
     _require(data, "seed", int, where, "seed")
     objects = _require(data, "objects", list, where, "objects")
@@ -91,7 +94,9 @@ def validate_results(data: Any, where: str) -> dict:
     for i, entry in enumerate(objects):
         at = f"objects[{i}]"
         if not isinstance(entry, dict):
-            raise ValueError(f"{where}: '{at}' must be an object (mapping), got {_type_name(entry)}")
+            raise ValueError(  # noqa: TRY004
+                f"{where}: '{at}' must be an object (mapping), got {_type_name(entry)}"
+            )
         name = _require(entry, "object", str, where, f"{at}.object")
         if name not in OBJECTS:
             raise ValueError(
@@ -108,7 +113,7 @@ def validate_results(data: Any, where: str) -> dict:
         for j, trial in enumerate(trials):
             tat = f"{at}.trials[{j}]"
             if not isinstance(trial, dict):
-                raise ValueError(
+                raise ValueError(  # noqa: TRY004
                     f"{where}: '{tat}' must be an object (mapping), got {_type_name(trial)}"
                 )
             _require(trial, "seed", int, where, f"{tat}.seed")
@@ -121,12 +126,12 @@ def validate_results(data: Any, where: str) -> dict:
                 )
             for stage in STAGES:
                 _require(stages, stage, bool, where, f"{tat}.stages.{stage}")
-            for earlier, later in zip(STAGES, STAGES[1:]):
-                if stages[later] and not all(stages[s] for s in STAGES[: STAGES.index(later)]):
-                    missed = next(s for s in STAGES[: STAGES.index(later)] if not stages[s])
+            for k, later in enumerate(STAGES[1:], start=1):
+                missed = [s for s in STAGES[:k] if not stages[s]]
+                if stages[later] and missed:
                     raise ValueError(
                         f"{where}: '{tat}.stages' ({name}) is not cumulative: '{later}' is true "
-                        f"but earlier stage '{missed}' is false (use make_cumulative)"
+                        f"but earlier stage '{missed[0]}' is false (use make_cumulative)"
                     )
     return data
 

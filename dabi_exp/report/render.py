@@ -1,0 +1,366 @@
+"""Render a :class:`~dabi_exp.report.aggregate.Collection` as Table II: markdown, CSV, LaTeX, PNG.
+
+Every file is written atomically (tmp file + os.replace), so a reader (or a second writer, e.g.
+two sweep jobs finishing together) never sees a half-written table.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from dabi_exp.objects import OBJECTS
+from dabi_exp.report.aggregate import Collection
+from dabi_exp.report.paper import PAPER_METHOD_SHORT, PAPER_TABLE2, PAPER_TRIALS_PER_OBJECT
+from dabi_exp.report.results import STAGES, atomic_write_bytes, atomic_write_text
+
+CSV_COLUMNS: tuple[str, ...] = (
+    "method", "object", "trained", *STAGES, "total", "trials",
+)
+STAGE_TITLES: dict[str, str] = {s: s.capitalize() for s in STAGES}
+COLUMNS: tuple[str, ...] = (*STAGES, "total")  # table columns; total = close (cumulative stages)
+FILE_NAMES: dict[str, str] = {
+    "md": "table2.md", "csv": "table2.csv", "tex": "table2.tex", "png": "table2.png",
+}
+GROUP_TITLES = {"trained": "Trained", "untrained": "Untrained", "all": "All"}
+DASH = "—"
+_PM_TEX = r" \pm "
+
+
+def _num(x: float) -> str:
+    """Percent for humans: integers without decimals, otherwise one decimal."""
+    return f"{x:.0f}" if abs(x - round(x)) < 0.05 else f"{x:.1f}"
+
+
+def _csv_num(x: float) -> str:
+    return f"{round(x, 4):g}"
+
+
+def _stage_key(col: str) -> str:
+    return "close" if col == "total" else col
+
+
+def _ours(mean: dict, std: dict, col: str, pm: str) -> str:
+    s = _stage_key(col)
+    text = _num(mean[s])
+    if std[s] is not None:
+        text += f"{pm}{_num(std[s])}"
+    return text
+
+
+def _paper(paper: dict | None, col: str) -> str:
+    return DASH if paper is None else _num(paper[col])
+
+
+def _method_title(method: str) -> str:
+    short = PAPER_METHOD_SHORT.get(method)
+    return f"{method} ({short})" if short else method
+
+
+def _caption_lines(col: Collection) -> list[str]:
+    return [
+        (
+            "Cells: ours (paper). Ours = mean ± std across seeds (one run per seed; plain value with "
+        "one seed); paper = the paper's Table II (real robot, "
+        f"{PAPER_TRIALS_PER_OBJECT} trials per object); {DASH} = no paper numbers for that method. "
+        "Stages are cumulative, so Total = Close = full-task success. Mean rows average over the "
+        "objects evaluated (the paper's mean over the same objects). table2.csv holds the values "
+        "pooled over all trials of all seeds."
+        ),
+    ]
+
+
+# --------------------------------------------------------------------------- markdown
+
+
+def format_markdown(collection: Collection, title: str = "Table II — Put-in-Drawer") -> str:
+    """The whole report (table, per-method summary with Wilson CIs, problems) as markdown."""
+    col = collection
+    out = [f"## {title}: success rate per stage [%]", ""]
+    if col.empty:
+        out += ["No results to table."]
+    else:
+        out += _caption_lines(col) + [""]
+        head = ["Method", "Objects", ""] + [STAGE_TITLES.get(c, "Total") for c in COLUMNS] + ["Trials"]
+        out.append("| " + " | ".join(head) + " |")
+        out.append("|" + "|".join(["---"] * 3 + ["---:"] * (len(COLUMNS) + 1)) + "|")
+        for method in col.methods:
+            first_row = True
+            for group in ("trained", "untrained"):
+                objs = col.objects(method, group)
+                for i, obj in enumerate(objs):
+                    c = col.cells[(method, obj)]
+                    paper = c.paper()
+                    cells = [
+                        f"{_ours(c.mean, c.std, k, ' ± ')} ({_paper(paper, k)})" for k in COLUMNS
+                    ]
+                    out.append(
+                        "| "
+                        + " | ".join(
+                            [
+                                f"**{_method_title(method)}**" if first_row else "",
+                                GROUP_TITLES[group] if i == 0 else "",
+                                c.label,
+                                *cells,
+                                str(c.trials),
+                            ]
+                        )
+                        + " |"
+                    )
+                    first_row = False
+            for i, group in enumerate(g for g in ("trained", "untrained", "all")
+                                      if (method, g) in col.groups):
+                g = col.groups[(method, group)]
+                cells = [f"{_ours(g.mean, g.std, k, ' ± ')} ({_paper(g.paper, k)})" for k in COLUMNS]
+                out.append(
+                    "| "
+                    + " | ".join(["", "*Mean*" if i == 0 else "", f"*{GROUP_TITLES[group]}*",
+                                  *cells, str(g.trials)])
+                    + " |"
+                )
+        out += ["", "### Full-task success per method (all objects, all trials pooled)", ""]
+        out.append(
+            "| Method | Paper | Seeds | Trials | Successes | Total [%] | 95% Wilson CI [%] "
+            "| Paper total [%] |"
+        )
+        out.append("|---|---|---|---:|---:|---:|---:|---:|")
+        for method in col.methods:
+            s = col.summaries[method]
+            out.append(
+                f"| {method} | {PAPER_METHOD_SHORT.get(method, DASH)} | "
+                f"{', '.join(map(str, s.seeds))} | {s.trials} | {s.successes} | "
+                f"{_num(s.total_pct)} | {_num(s.ci_low_pct)}–{_num(s.ci_high_pct)} | "
+                f"{DASH if s.paper_total_pct is None else _num(s.paper_total_pct)} |"
+            )
+    out += ["", "### Failed or missing jobs", ""]
+    if col.problems:
+        out += [f"- {p}" for p in col.problems]
+    else:
+        out.append("None.")
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- csv
+
+
+def format_csv(collection: Collection) -> str:
+    """One row per method × object; stage columns are percent pooled over all trials."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for c in collection.rows():
+        w.writerow(
+            [c.method, c.object, "true" if c.trained else "false"]
+            + [_csv_num(c.pct[s]) for s in STAGES]
+            + [_csv_num(c.total), c.trials]
+        )
+    return buf.getvalue()
+
+
+# --------------------------------------------------------------------------- latex
+
+_TEX_ESCAPES = {
+    "\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
+    "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}",
+}
+
+
+def tex_escape(text: str) -> str:
+    return "".join(_TEX_ESCAPES.get(ch, ch) for ch in str(text)).replace(DASH, "---").replace(
+        "–", "--"
+    ).replace("±", r"$\pm$")
+
+
+def format_latex(collection: Collection) -> str:
+    col = collection
+    n_cols = 3 + len(COLUMNS) + 1
+    out = [
+        "% Table II reproduction, generated by dabi_exp.report (plain tabular, no extra packages).",
+        r"\begin{table*}[t]",
+        r"  \centering",
+        r"  \caption{Put-in-Drawer: success rate per stage [\%], ours (paper). "
+        + tex_escape(_caption_lines(col)[0].replace("Cells: ours (paper). ", ""))
+        + "}",
+        r"  \label{tab:table2_reproduction}",
+        r"  \begin{tabular}{l|l|l|" + "c" * len(COLUMNS) + "|r}",
+        r"    \hline",
+        "    Method & \\multicolumn{2}{c|}{Objects} & "
+        + " & ".join(STAGE_TITLES.get(c, "Total") for c in COLUMNS)
+        + r" & Trials \\ \hline \hline",
+    ]
+    if col.empty:
+        out.append(f"    \\multicolumn{{{n_cols}}}{{c}}{{No results to table.}} \\\\ \\hline")
+    for method in col.methods:
+        first_row = True
+        for group in ("trained", "untrained"):
+            objs = col.objects(method, group)
+            for i, obj in enumerate(objs):
+                c = col.cells[(method, obj)]
+                paper = c.paper()
+                cells = [
+                    f"${_ours(c.mean, c.std, k, _PM_TEX)}$ ({tex_escape(_paper(paper, k))})"
+                    for k in COLUMNS
+                ]
+                out.append(
+                    "    "
+                    + " & ".join([
+                        tex_escape(_method_title(method)) if first_row else "",
+                        GROUP_TITLES[group] if i == 0 else "",
+                        tex_escape(c.label), *cells, str(c.trials),
+                    ])
+                    + r" \\"
+                )
+                first_row = False
+            if objs:
+                out.append(r"    \cline{2-" + str(n_cols) + "}")
+        for i, group in enumerate(g for g in ("trained", "untrained", "all")
+                                  if (method, g) in col.groups):
+            g = col.groups[(method, group)]
+            cells = [
+                f"${_ours(g.mean, g.std, k, _PM_TEX)}$ ({tex_escape(_paper(g.paper, k))})"
+                for k in COLUMNS
+            ]
+            out.append(
+                "    "
+                + " & ".join(["", r"\textit{Mean}" if i == 0 else "",
+                              r"\textit{" + GROUP_TITLES[group] + "}", *cells, str(g.trials)])
+                + r" \\"
+            )
+        out.append(r"    \hline")
+    out += [r"  \end{tabular}", "", r"  \vspace{1ex}", ""]
+    if not col.empty:
+        out += [
+            r"  \begin{tabular}{l|l|l|r|r|r|r|r}",
+            r"    \hline",
+            (
+                r"    Method & Paper & Seeds & Trials & Successes & Total [\%] & 95\% Wilson CI [\%]"
+                r" & Paper total [\%] \\ \hline \hline"
+            ),
+        ]
+        for method in col.methods:
+            s = col.summaries[method]
+            out.append(
+                "    "
+                + " & ".join([
+                    tex_escape(method), tex_escape(PAPER_METHOD_SHORT.get(method, DASH)),
+                    ", ".join(map(str, s.seeds)), str(s.trials), str(s.successes),
+                    _num(s.total_pct), f"{_num(s.ci_low_pct)}--{_num(s.ci_high_pct)}",
+                    tex_escape(DASH if s.paper_total_pct is None else _num(s.paper_total_pct)),
+                ])
+                + r" \\"
+            )
+        out += [r"    \hline", r"  \end{tabular}"]
+    if col.problems:
+        out += ["", r"  \vspace{1ex}", r"  \raggedright\footnotesize Failed or missing jobs:",
+                r"  \begin{itemize}"]
+        out += [r"    \item " + tex_escape(p) for p in col.problems]
+        out.append(r"  \end{itemize}")
+    out.append(r"\end{table*}")
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- png
+
+
+def render_png(collection: Collection) -> bytes:
+    """Heatmaps, one column per method (ours on top, the paper's below where it has numbers)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    col = collection
+    methods = col.methods
+    with_paper = any(m in PAPER_TABLE2 for m in methods)
+    n_rows = 2 if with_paper else 1
+    max_objs = max((len(col.objects(m)) for m in methods), default=1)
+    width = 1.6 + 3.4 * max(1, len(methods))
+    height = n_rows * (1.3 + 0.42 * max_objs) + 0.6
+    fig = Figure(figsize=(width, height), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    if not methods:
+        fig.text(0.5, 0.5, "No results to table", ha="center", va="center", fontsize=14)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+        return buf.getvalue()
+
+    axes = fig.subplots(n_rows, len(methods), squeeze=False)
+    same_objects = len({tuple(col.objects(m)) for m in methods}) == 1
+    image = None
+    for j, method in enumerate(methods):
+        objs = col.objects(method)
+        n_trained = len(col.objects(method, "trained"))
+        labels = [OBJECTS[o].label for o in objs]
+        ours = [[col.cells[(method, o)].mean[s] for s in STAGES] for o in objs]
+        stds = [[col.cells[(method, o)].std[s] for s in STAGES] for o in objs]
+        s = col.summaries[method]
+        title = (
+            f"{_method_title(method)} — ours\n{len(s.seeds)} seed(s), {s.trials} trials, "
+            f"total {_num(s.total_pct)}% [{_num(s.ci_low_pct)}–{_num(s.ci_high_pct)}]"
+        )
+        panels = [(axes[0][j], ours, stds, title)]
+        if with_paper:
+            if method in PAPER_TABLE2:
+                paper = [[PAPER_TABLE2[method][o][st] for st in STAGES] for o in objs]
+                panels.append(
+                    (axes[1][j], paper, None,
+                     f"{PAPER_METHOD_SHORT[method]} — paper\n{PAPER_TRIALS_PER_OBJECT} trials/object")
+                )
+            else:
+                ax = axes[1][j]
+                ax.axis("off")
+                ax.text(0.5, 0.5, f"{method}: no paper numbers", ha="center", va="center",
+                        transform=ax.transAxes, fontsize=10, color="0.4")
+        show_labels = j == 0 or not same_objects
+        for ax, values, spread, ttl in panels:
+            image = ax.imshow(values, cmap="RdYlGn", vmin=0, vmax=100, aspect="auto")
+            ax.set_xticks(range(len(STAGES)), [STAGE_TITLES[st] for st in STAGES], fontsize=9)
+            ax.set_yticks(range(len(objs)), labels if show_labels else [], fontsize=9)
+            ax.tick_params(length=0)
+            ax.set_title(ttl, fontsize=9)
+            for r in range(len(objs)):
+                for c in range(len(STAGES)):
+                    text = _num(values[r][c])
+                    if spread is not None and spread[r][c] is not None:
+                        text += f"\n±{_num(spread[r][c])}"
+                    ax.text(c, r, text, ha="center", va="center", fontsize=8, color="black")
+            if 0 < n_trained < len(objs):
+                ax.axhline(n_trained - 0.5, color="black", linewidth=2)
+            for r, o in enumerate(objs if show_labels else []):
+                if not col.cells[(method, o)].trained:
+                    ax.get_yticklabels()[r].set_fontstyle("italic")
+    if image is not None:
+        cbar = fig.colorbar(image, ax=axes.ravel().tolist(), fraction=0.025, pad=0.01)
+        cbar.set_label("success [%]")
+    fig.suptitle("Table II — Put-in-Drawer, success per cumulative stage "
+                 "(untrained objects in italics, below the line)", fontsize=10)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue()
+
+
+# --------------------------------------------------------------------------- all files
+
+
+def write_tables(collection: Collection, out_dir) -> dict[str, Path]:
+    """Write table2.md, table2.csv, table2.tex and table2.png into ``out_dir`` (created if needed),
+    each atomically. Returns ``{"md": path, "csv": path, "tex": path, "png": path}``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {k: out_dir / name for k, name in FILE_NAMES.items()}
+    atomic_write_text(paths["md"], format_markdown(collection))
+    atomic_write_text(paths["csv"], format_csv(collection))
+    atomic_write_text(paths["tex"], format_latex(collection))
+    atomic_write_bytes(paths["png"], render_png(collection))
+    return paths
+
+
+def run_table(run_dir, write_files: bool = True) -> str:
+    """Table II of one run dir as markdown (for the train app to print); with ``write_files`` the
+    four table2.* files are also written into the run dir. Never raises for bad results: they are
+    listed under "Failed or missing jobs" in the returned text."""
+    from dabi_exp.report.aggregate import collect
+
+    collection = collect([Path(run_dir)])
+    if write_files and Path(run_dir).is_dir():
+        write_tables(collection, run_dir)
+    return format_markdown(collection, title=f"Table II — Put-in-Drawer ({Path(run_dir).name})")
