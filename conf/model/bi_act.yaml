@@ -17,7 +17,6 @@ dropout: 0.1              # [ACT]
 latent_dim: 32            # [ACT]
 state_dim: 15             # [Bi-ACT] follower [angle x5, velocity x5, torque x5]
 action_dim: 15            # [Bi-ACT] leader, same layout
-temporal_ensemble_m: 0.01 # [ACT] inference weights exp(-m*i), i = 0 the oldest prediction
 backbone:
   name: resnet18          # [Bi-ACT] ResNet-18 (layer4 + 1x1 conv to hidden_dim), frozen batch norm
   # Local torchvision resnet18 state-dict file (e.g. resnet18-f37072fd.pth); null = random init.

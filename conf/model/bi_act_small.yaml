@@ -18,7 +18,6 @@ dropout: 0.1
 latent_dim: 32
 state_dim: 15
 action_dim: 15
-temporal_ensemble_m: 0.01
 backbone:
   name: small_cnn         # 4 stride-2 conv stages: 96x128 -> 6x8 tokens per camera
   channels: [32, 64, 96, 128]

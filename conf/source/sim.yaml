@@ -29,9 +29,14 @@ control:
   nominal_inertia: [0.009, 0.012, 0.005, 0.0008, 0.02]
   # Actuator saturation (XM430-W350 stall torque ~4.1 N m; gripper force in N).
   torque_limit: [4.1, 4.1, 4.1, 4.1, 8.0]
-  velocity_cutoff: 300.0  # rad/s, low-pass of the differentiated encoder angle
-  dob_cutoff: 300.0  # rad/s, disturbance observer
-  rfob_cutoff: 100.0  # rad/s, reaction-force observer (the recorded torque)
+  # Observer cut-offs (rad/s). With quantised encoders, higher cut-offs pass more quantisation
+  # noise into velocity and torque (300/100 gives ~0.1 N m tick-to-tick torque noise).
+  velocity_cutoff: 100.0  # low-pass of the differentiated encoder angle
+  dob_cutoff: 200.0  # disturbance observer
+  rfob_cutoff: 40.0  # reaction-force observer (the recorded torque)
+  # Arm encoders quantise the angle like the XM430's (4096 counts/rev, 1.5 mrad); velocity is
+  # differentiated from these readings, as on the robot. 0 = ideal encoders.
+  encoder_counts: 4096
   leader:
     # The leader is a model arm (no scene): per-channel inertia + viscous damping, gravity
     # compensated. Inertia equal to the follower's nominal one (same robot on both sides).
@@ -80,6 +85,8 @@ scene:
   finger_sync_stiffness: 800.0  # N/m coupling that mirrors the two fingers
   finger_sync_damping: 8.0  # N s/m
   solver_iterations: 50
+  # Draw the (flat, uniformly lit) table as the background colour: identical frames, ~3x faster.
+  table_as_background: true
   overhead_eye: [0.15, 0.0, 0.45]  # m
   overhead_target: [0.15, 0.0, 0.0]
   overhead_fov: 50.0  # deg (vertical)

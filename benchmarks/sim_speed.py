@@ -1,0 +1,76 @@
+"""Speed and bilateral-quality figures of the sim source (prints; no assertions).
+
+    nice python benchmarks/sim_speed.py [--object foam_ball] [--seed 0] [--no-large]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import pybullet as p
+from omegaconf import OmegaConf
+
+from dabi_exp.recording import save_episode
+from dabi_exp.source.sim.recorder import to_episode
+from dabi_exp.source.sim.teleop import Teleop, force_ratio, home_channels, tracking_error
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def physics_only(cfg, n: int = 5000) -> float:
+    rig = Teleop(cfg)
+    rig.scene.build("foam_ball", (0.135, 0.145), 0.0, home_channels())
+    t = time.perf_counter()
+    for _ in range(n):
+        p.stepSimulation(physicsClientId=rig.scene.client)
+    rate = n / (time.perf_counter() - t)
+    rig.close()
+    return rate
+
+
+def demo(cfg, obj: str, seed: int, render: bool, save: bool):
+    rig = Teleop(cfg)
+    t = time.perf_counter()
+    r = rig.run(obj, seed, render=render)
+    t_run = time.perf_counter() - t
+    t_save = 0.0
+    if save:
+        with tempfile.TemporaryDirectory() as d:
+            t = time.perf_counter()
+            save_episode(to_episode(r, 0, 0), Path(d) / "episode_0000")
+            t_save = time.perf_counter() - t
+    rig.close()
+    return r, t_run, t_save
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--object", default="foam_ball")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-large", action="store_true", help="skip the 240x320 run")
+    args = ap.parse_args()
+    cfg = OmegaConf.load(ROOT / "conf/source/sim.yaml")
+    print(f"physics only (stepSimulation, scene at rest): {physics_only(cfg):,.0f} steps/s")
+    r, t_run, _ = demo(cfg, args.object, args.seed, render=False, save=False)
+    sim_s = float(r.robot_t[-1])
+    n = len(r.robot_t)
+    print(f"control + physics, no cameras: {n / t_run:,.0f} ticks/s  ({sim_s / t_run:.2f}x real time)")
+    sizes = [(96, 128)] + ([] if args.no_large else [(240, 320)])
+    for h, w in sizes:
+        cfg.image.height, cfg.image.width = h, w
+        r, t_run, t_save = demo(cfg, args.object, args.seed, render=True, save=True)
+        print(f"record demo {h}x{w}, 2 cams @100 Hz ({len(r.frame_t)} frames/cam, {sim_s:.1f} s sim): "
+              f"run {t_run:.1f} s = {sim_s / t_run:.2f}x real time; +save png {t_save:.1f} s "
+              f"-> {sim_s / (t_run + t_save):.2f}x overall")
+    print(f"demo {args.object} seed {args.seed}: stages {r.stages}")
+    print(f"mean |θ_l − θ_f| over arm joints: {tracking_error(r.leader, r.follower):.2e} rad")
+    print(f"force ratio ‖τ_l+τ_f‖/(‖τ_l‖+‖τ_f‖): all 5 channels {force_ratio(r.leader, r.follower):.3f}, "
+          f"arm joints only {force_ratio(r.leader, r.follower, slice(0, 4)):.3f}, "
+          f"gripper {force_ratio(r.leader, r.follower, slice(4, 5)):.3f}")
+
+
+if __name__ == "__main__":
+    main()

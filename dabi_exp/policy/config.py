@@ -1,0 +1,120 @@
+"""Bi-ACT model configuration (the ``model`` config group), validated up front.
+
+Every field has a documented default; ``BiActConfig.from_cfg`` turns ``cfg.model`` (a DictConfig
+or plain mapping) into this dataclass and raises ``ValueError`` naming the offending key
+(``model.<key>``) for anything invalid, before any training starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+BACKBONES = ("resnet18", "small_cnn")
+
+
+@dataclass
+class BackboneConfig:
+    name: str = "resnet18"  # resnet18 | small_cnn
+    weights: str | None = None  # local torchvision ResNet-18 state-dict file (resnet18 only)
+    lr: float = 1e-5  # learning rate of the backbone's parameter group
+    channels: list[int] = field(default_factory=lambda: [32, 64, 96, 128])  # small_cnn stages
+
+
+@dataclass
+class BiActConfig:
+    chunk_size: int = 100  # k: actions predicted per step (at camera rate)
+    batch_size: int = 8
+    lr: float = 1e-5  # transformer / heads learning rate
+    weight_decay: float = 1e-4
+    kl_weight: float = 10.0  # beta
+    hidden_dim: int = 512
+    dim_feedforward: int = 3200
+    enc_layers: int = 4
+    dec_layers: int = 1
+    style_enc_layers: int = 4  # CVAE style encoder depth (ACT: same as enc_layers)
+    nheads: int = 8
+    dropout: float = 0.1
+    latent_dim: int = 32
+    state_dim: int = 15
+    action_dim: int = 15
+    backbone: BackboneConfig = field(default_factory=BackboneConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_cfg(cls, cfg: Mapping[str, Any] | Any, check_weights_file: bool = True) -> "BiActConfig":
+        try:  # DictConfig -> plain containers, resolving interpolations
+            from omegaconf import DictConfig, OmegaConf
+
+            if isinstance(cfg, DictConfig):
+                cfg = OmegaConf.to_container(cfg, resolve=True)
+        except ImportError:  # pragma: no cover
+            pass
+        if isinstance(cfg, BiActConfig):
+            cfg = cfg.to_dict()
+        cfg = dict(cfg)
+        allowed = {f.name for f in fields(cls)} | {"name"}
+        unknown = sorted(k for k in cfg if k not in allowed and not str(k).startswith("_"))
+        if unknown:
+            raise ValueError(f"unknown model config key(s): {', '.join('model.' + k for k in unknown)}")
+        bb = dict(cfg.pop("backbone", None) or {})
+        bb_allowed = {f.name for f in fields(BackboneConfig)}
+        bb_unknown = sorted(k for k in bb if k not in bb_allowed)
+        if bb_unknown:
+            raise ValueError(
+                f"unknown model config key(s): {', '.join('model.backbone.' + k for k in bb_unknown)}"
+            )
+        cfg.pop("name", None)
+        cfg = {k: v for k, v in cfg.items() if not str(k).startswith("_")}
+        out = cls(**cfg, backbone=BackboneConfig(**bb))
+        out.validate(check_weights_file=check_weights_file)
+        return out
+
+    def validate(self, check_weights_file: bool = True) -> None:
+        def need(cond: bool, key: str, what: str) -> None:
+            if not cond:
+                raise ValueError(f"model.{key} {what}, got {getattr_path(self, key)!r}")
+
+        for key in ("chunk_size", "batch_size", "hidden_dim", "dim_feedforward", "enc_layers", "dec_layers",
+                    "style_enc_layers", "nheads", "latent_dim", "state_dim", "action_dim"):
+            value = getattr(self, key)
+            need(isinstance(value, int) and not isinstance(value, bool) and value >= 1, key,
+                 "must be an integer >= 1")
+        need(self.hidden_dim % 2 == 0, "hidden_dim", "must be even (2-D sine position embedding)")
+        need(self.hidden_dim % self.nheads == 0, "hidden_dim", f"must be divisible by model.nheads={self.nheads}")
+        need(_is_num(self.lr) and self.lr > 0, "lr", "must be > 0")
+        need(_is_num(self.weight_decay) and self.weight_decay >= 0, "weight_decay", "must be >= 0")
+        need(_is_num(self.kl_weight) and self.kl_weight >= 0, "kl_weight", "must be >= 0")
+        need(_is_num(self.dropout) and 0 <= self.dropout < 1, "dropout", "must be in [0, 1)")
+        need(self.backbone.name in BACKBONES, "backbone.name", f"must be one of {list(BACKBONES)}")
+        need(_is_num(self.backbone.lr) and self.backbone.lr >= 0, "backbone.lr", "must be >= 0")
+        if self.backbone.name == "small_cnn":
+            ch = self.backbone.channels
+            need(isinstance(ch, (list, tuple)) and len(ch) >= 1 and all(isinstance(c, int) and c >= 1 for c in ch),
+                 "backbone.channels", "must be a non-empty list of positive integers")
+            need(self.backbone.weights in (None, ""), "backbone.weights",
+                 "is only supported for backbone.name=resnet18")
+        if self.backbone.weights in ("",):
+            self.backbone.weights = None
+        if self.backbone.weights is not None:
+            need(isinstance(self.backbone.weights, (str, Path)), "backbone.weights", "must be a local file path")
+            if "://" in str(self.backbone.weights):
+                raise ValueError(
+                    f"model.backbone.weights must be a local file path (nothing is downloaded), "
+                    f"got {self.backbone.weights!r}"
+                )
+            if check_weights_file and not Path(self.backbone.weights).expanduser().is_file():
+                raise ValueError(f"model.backbone.weights: no such file: {self.backbone.weights}")
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def getattr_path(obj: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        obj = getattr(obj, part)
+    return obj

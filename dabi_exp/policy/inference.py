@@ -1,0 +1,120 @@
+"""Run a trained Bi-ACT checkpoint: ``load_policy`` and ACT's temporal ensembling."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+import torch
+
+from .lightning_module import BiActLightningModule
+
+
+class BiActPolicy:
+    """A trained policy in eval mode: ``policy(images, state) -> float32[k, 15]`` leader actions
+    (robot units). ``images``: uint8 [n_cams, 3, H, W] (numpy or torch, cameras in
+    ``policy.camera_names`` order) or a dict name -> uint8 [H, W, 3]. ``state``: float32[15]
+    follower in robot units. The latent is z = 0 (the prior mean), as in ACT."""
+
+    def __init__(self, module: BiActLightningModule, device: str | torch.device = "cpu") -> None:
+        self.device = torch.device(device)
+        self.module = module.to(self.device).eval()
+        self.camera_names: list[str] = list(module.camera_names)
+        self.image_shape: tuple[int, int] = tuple(module.image_shape)
+        self.chunk_size: int = module.cfg.chunk_size
+        self.config = module.cfg
+
+    def _images_tensor(self, images) -> torch.Tensor:
+        if isinstance(images, Mapping):
+            missing = [n for n in self.camera_names if n not in images]
+            if missing:
+                raise ValueError(f"images lack camera(s) {missing}; policy expects {self.camera_names}")
+            arr = np.stack([np.asarray(images[n]) for n in self.camera_names])  # [n, H, W, 3]
+            if arr.ndim != 4 or arr.shape[-1] != 3:
+                raise ValueError(f"dict images must be uint8 [H, W, 3] each, got stacked shape {arr.shape}")
+            t = torch.from_numpy(np.ascontiguousarray(arr.transpose(0, 3, 1, 2)))
+        else:
+            t = images if isinstance(images, torch.Tensor) else torch.from_numpy(np.ascontiguousarray(images))
+        if t.dtype != torch.uint8:
+            raise ValueError(f"images must be uint8, got {t.dtype}")
+        expected = (len(self.camera_names), 3, *self.image_shape)
+        if tuple(t.shape) != expected:
+            raise ValueError(f"images shape {tuple(t.shape)} != expected {expected} (cams, 3, H, W)")
+        return t.unsqueeze(0).to(self.device)
+
+    @torch.inference_mode()
+    def __call__(self, images, state) -> np.ndarray:
+        img = self._images_tensor(images)
+        st = torch.as_tensor(np.asarray(state, dtype=np.float32), device=self.device)
+        if st.shape != (self.config.state_dim,):
+            raise ValueError(f"state shape {tuple(st.shape)} != ({self.config.state_dim},)")
+        out = self.module.predict_actions(img, st.unsqueeze(0))[0]
+        return out.cpu().numpy().astype(np.float32, copy=False)
+
+
+def load_policy(checkpoint_path: str | Path, device: str | torch.device = "cpu") -> BiActPolicy:
+    """Load ``last.ckpt`` (or any checkpoint train_policy wrote). The normaliser comes from the
+    checkpoint; pretrained backbone files named in its config are not needed (their weights are in
+    the state dict). Raises FileNotFoundError / ValueError for a missing or corrupt file."""
+    path = Path(checkpoint_path)
+    if not path.is_file():
+        raise FileNotFoundError(f"policy checkpoint not found: {path}")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)  # tensors + plain containers only
+    except Exception as exc:  # noqa: BLE001 - truncated / not a torch file
+        raise ValueError(f"cannot read policy checkpoint {path}: {exc}") from exc
+    if not isinstance(ckpt, dict) or "state_dict" not in ckpt or "hyper_parameters" not in ckpt:
+        raise ValueError(f"{path} is not a Bi-ACT Lightning checkpoint (no state_dict / hyper_parameters)")
+    hp = ckpt["hyper_parameters"]
+    try:
+        module = BiActLightningModule(hp["model_cfg"], hp["camera_names"], hp["image_shape"],
+                                      stats=None, load_backbone_weights=False)
+        module.load_state_dict(ckpt["state_dict"], strict=True)
+    except (KeyError, RuntimeError, ValueError) as exc:
+        raise ValueError(f"{path} does not match the Bi-ACT model it describes: {exc}") from exc
+    return BiActPolicy(module, device=device)
+
+
+class TemporalEnsembler:
+    """ACT's temporal ensembling at camera rate.
+
+    Call ``update(chunk)`` once per step with the policy's new chunk [k, 15] (chunk[0] is for the
+    current step). Returns the weighted mean of every prediction made for the current step -- one per
+    chunk of the last k steps -- with weights exp(-m*i), i = 0 the OLDEST prediction, normalised.
+    Memory is a ring buffer of the last k chunks.
+    """
+
+    def __init__(self, chunk_size: int, m: float = 0.01) -> None:
+        if chunk_size < 1:
+            raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+        self.chunk_size = int(chunk_size)
+        self.m = float(m)
+        self._buf: np.ndarray | None = None
+        self.reset()
+
+    def reset(self) -> None:
+        self._buf = None
+        self.t = 0  # steps seen since reset
+
+    def weights(self, n: int) -> np.ndarray:
+        w = np.exp(-self.m * np.arange(n, dtype=np.float64))
+        return w / w.sum()
+
+    def update(self, chunk: np.ndarray) -> np.ndarray:
+        chunk = np.asarray(chunk, dtype=np.float32)
+        k = self.chunk_size
+        if chunk.ndim != 2 or chunk.shape[0] != k:
+            raise ValueError(f"chunk must be [{k}, dim], got {chunk.shape}")
+        if self._buf is None:
+            self._buf = np.zeros((k, k, chunk.shape[1]), dtype=np.float32)
+        elif chunk.shape[1] != self._buf.shape[2]:
+            raise ValueError(f"chunk dim {chunk.shape[1]} != {self._buf.shape[2]} of earlier chunks")
+        t = self.t
+        self._buf[t % k] = chunk
+        n = min(t + 1, k)
+        # chunk predicted at step s (oldest first: s = t-n+1 .. t) holds its guess for t at row t-s
+        starts = np.arange(t - n + 1, t + 1)
+        preds = self._buf[starts % k, t - starts]  # [n, dim]
+        self.t += 1
+        return (self.weights(n)[:, None] * preds).sum(0).astype(np.float32)

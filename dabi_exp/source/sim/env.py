@@ -1,0 +1,113 @@
+"""Rollout environment for trained policies (Bi-ACT style): the policy's predicted leader
+(θ, ω, τ) replaces the leader in the follower's four-channel controller."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import as_cfg, check_source_cfg
+from .control import ControlParams, JointObserver, encoder, follower_ref
+from .scene import CAMERA_NAMES, Scene, channel_limits
+from .stages import StageThresholds, empty_stages, update_stages
+from .teleop import home_channels, object_placement
+
+
+@dataclass
+class Observation:
+    images: dict[str, np.ndarray]  # name -> uint8[H, W, 3] RGB
+    state: np.ndarray  # float32[15] follower [angle x5, velocity x5, torque x5]
+    t: float  # s since reset (robot clock)
+
+
+class PutInDrawerEnv:
+    """``reset(object_name, seed)`` then ``step(leader_ref)`` once per camera period.
+
+    Deterministic: the world is rebuilt on every reset, the object pose comes from ``seed`` only
+    (the same placement as a demo recorded with that seed), so equal seeds and equal references
+    give equal observations.
+    """
+
+    camera_names: tuple[str, ...] = CAMERA_NAMES
+
+    def __init__(self, source_cfg):
+        source_cfg = as_cfg(source_cfg)
+        check_source_cfg(source_cfg)
+        self.cfg = source_cfg
+        self.dt = 1.0 / float(source_cfg.robot_hz)
+        self.ratio = int(round(float(source_cfg.robot_hz) / float(source_cfg.camera_hz)))
+        self.params = ControlParams.from_cfg(source_cfg.control, source_cfg.robot_hz)
+        self.thresholds = StageThresholds.from_cfg(source_cfg.stages)
+        self.scene = Scene(source_cfg.scene, self.dt, (source_cfg.image.height, source_cfg.image.width))
+        self.joint_limits = channel_limits()  # (lower[5], upper[5]) of the angle channels
+        self.stages = empty_stages()
+        self.object_name: str | None = None
+        self._tick = 0
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _sense(self) -> None:
+        sc = self.scene
+        self._q6, self._v6 = sc.read()
+        self._theta = encoder(sc.to_channels(self._q6), self.params.encoder_counts)
+        self._obs.update(self._theta, self._cmd, sc.gravity(self._q6))
+
+    def _state(self) -> np.ndarray:
+        o = self._obs
+        return np.concatenate([self._theta, o.omega, o.tau_res]).astype(np.float32)
+
+    def _observation(self) -> Observation:
+        images = {c: self.scene.render(c) for c in CAMERA_NAMES}
+        return Observation(images, self._state(), self._tick * self.dt)
+
+    # -- API -------------------------------------------------------------------------------------
+    def reset(self, object_name: str, seed: int) -> Observation:
+        from dabi_exp.objects import check_object_names
+
+        check_object_names([object_name], "PutInDrawerEnv.reset")
+        xy, yaw = object_placement(self.cfg.scene, seed)
+        th0 = home_channels()
+        sc = self.scene
+        sc.build(object_name, xy, yaw, th0)
+        self.object_name = object_name
+        q6, _ = sc.read()
+        grav = sc.gravity(q6)
+        self._obs = JointObserver(self.params, encoder(sc.to_channels(q6), self.params.encoder_counts))
+        self._obs.reset_bias(grav, grav)
+        self._cmd = grav.copy()
+        self._tick = 0
+        self._sense()
+        self.stages = update_stages(empty_stages(), sc.snapshot(), self.thresholds)
+        return self._observation()
+
+    def step(self, leader_ref) -> tuple[Observation, dict[str, bool]]:
+        """Run ``ratio`` control ticks with ``leader_ref`` = [θ x5, ω x5, τ x5] held as the leader,
+        then return the next observation and the cumulative stage flags."""
+        if self.object_name is None:
+            raise RuntimeError("PutInDrawerEnv.step called before reset")
+        ref = np.asarray(leader_ref, dtype=float).reshape(15)
+        if not np.all(np.isfinite(ref)):
+            raise ValueError(f"PutInDrawerEnv.step: leader_ref has NaN/inf: {ref}")
+        lo, hi = self.joint_limits
+        th_ref = np.clip(ref[:5], lo, hi)
+        om_ref, tau_ref = ref[5:10], np.clip(ref[10:], -self.params.torque_limit, self.params.torque_limit)
+        prm, sc, lim = self.params, self.scene, self.params.torque_limit
+        for _ in range(self.ratio):
+            o = self._obs
+            r = follower_ref(prm, th_ref, om_ref, tau_ref, self._theta, o.omega, o.tau_res)
+            self._cmd = np.clip(r + o.tau_dis, -lim, lim)
+            sc.apply(self._cmd, self._q6, self._v6)
+            sc.step()
+            self._tick += 1
+            self._sense()
+        self.stages = update_stages(self.stages, sc.snapshot(), self.thresholds)
+        return self._observation(), dict(self.stages)
+
+    def close(self) -> None:
+        self.scene.close()
+
+    def __enter__(self) -> PutInDrawerEnv:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,15 @@
+"""Shared helpers of the sim tests: the real conf/source/sim.yaml at CPU-test sizes."""
+
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+CONF = Path(__file__).resolve().parents[1] / "conf" / "source" / "sim.yaml"
+
+
+def sim_cfg(height: int = 24, width: int = 32, **overrides):
+    cfg = OmegaConf.load(CONF)
+    cfg.image.height, cfg.image.width = height, width
+    for k, v in overrides.items():
+        OmegaConf.update(cfg, k, v)
+    return cfg
