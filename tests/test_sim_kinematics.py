@@ -62,3 +62,21 @@ def test_ik_round_trip(target, pitch):
 def test_ik_unreachable_raises():
     with pytest.raises(ValueError):
         K.inverse_kinematics((0.6, 0, 0.1), math.pi / 2)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(0.05, 0.95), min_size=4, max_size=4))
+def test_ik_inverts_fk_wherever_it_answers(u):
+    q = K.ARM_LOWER + np.array(u) * (K.ARM_UPPER - K.ARM_LOWER)
+    target, pitch = K.forward_kinematics(q), K.tool_pitch(q)
+    for elbow_up in (True, False):
+        try:
+            q2 = K.inverse_kinematics(target, pitch, elbow_up=elbow_up)
+        except ValueError:
+            continue
+        np.testing.assert_allclose(K.forward_kinematics(q2), target, atol=1e-9)
+        assert K.tool_pitch(q2) == pytest.approx(pitch)

@@ -30,7 +30,8 @@ def rig():
 def test_short_demo_round_trips_through_loader(rig, tmp_path):
     r = rig.run("pink_bouncy", 5, render=True, max_seconds=0.3)
     assert r.robot_t[0] == 0 and len(r.robot_t) == 301
-    np.testing.assert_allclose(r.frame_t, np.arange(31) / 100)
+    np.testing.assert_array_equal(r.frame_t, np.arange(31) / 100)
+    np.testing.assert_array_equal(r.robot_t[::10], r.frame_t)  # synchronised streams
     write_dataset_info(tmp_path, robot_hz=1000, cameras={"overhead": 100, "gripper": 100})
     path = save_episode(to_episode(r, 0, 0), tmp_path / "episode_0000")
     ep = load_episode(path)

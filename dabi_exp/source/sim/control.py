@@ -133,9 +133,6 @@ class LeaderModel:
         self.dt = dt
         self.k_wall = self.j * wall_omega**2  # same natural frequency (rad/s) on each channel
 
-    def friction(self) -> np.ndarray:
-        return self.b * self.omega
-
     def step(self, tau_motor: np.ndarray, tau_hand: np.ndarray) -> None:
         wall = np.where(self.theta < self.lower, self.k_wall * (self.lower - self.theta), 0.0)
         wall += np.where(self.theta > self.upper, self.k_wall * (self.upper - self.theta), 0.0)

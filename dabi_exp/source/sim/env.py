@@ -58,7 +58,7 @@ class PutInDrawerEnv:
 
     def _observation(self) -> Observation:
         images = {c: self.scene.render(c) for c in CAMERA_NAMES}
-        return Observation(images, self._state(), self._tick * self.dt)
+        return Observation(images, self._state(), self._tick / float(self.cfg.robot_hz))
 
     # -- API -------------------------------------------------------------------------------------
     def reset(self, object_name: str, seed: int) -> Observation:

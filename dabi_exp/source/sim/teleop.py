@@ -19,6 +19,11 @@ HOME_XYZ = (0.14, 0.0, 0.12)  # tool point at the start of every demo / rollout
 HOME_GRIP = -0.008
 
 
+def _u64(seed: int) -> int:
+    """Any int seed (negative too) as a SeedSequence-friendly non-negative int."""
+    return int(seed) & 0xFFFFFFFFFFFFFFFF
+
+
 def home_channels() -> np.ndarray:
     return np.append(ik_down(HOME_XYZ), HOME_GRIP)
 
@@ -26,12 +31,12 @@ def home_channels() -> np.ndarray:
 def object_placement(scene_cfg, seed: int) -> tuple[tuple[float, float], float]:
     """Object (x, y) and yaw for ``seed``: nominal position + uniform jitter (its own stream, so
     demos and evaluation rollouts with one seed put the object in the same place)."""
-    rng = np.random.default_rng([int(seed), 7])
+    rng = np.random.default_rng([_u64(seed), 7])
     j = float(scene_cfg.object_jitter)
     x0, y0 = (float(v) for v in scene_cfg.object_xy)
     dx, dy = rng.uniform(-j, j, 2)
     yaw = float(rng.uniform(-1, 1) * float(scene_cfg.yaw_jitter))
-    return (x0 + dx, y0 + dy), yaw
+    return (x0 + float(dx), y0 + float(dy)), yaw
 
 
 @dataclass
@@ -85,7 +90,7 @@ class Teleop:
         """Record one demo. ``hand(t, θ_l, ω_l) -> torque[5]`` and ``start`` (5 channels) replace
         the scripted operator and the home pose (for tests); then ``max_seconds`` is required."""
         cfg, prm, sc, dt = self.cfg, self.params, self.scene, self.dt
-        rng = np.random.default_rng([int(seed), 11])
+        rng = np.random.default_rng([_u64(seed), 11])
         xy, yaw = object_placement(cfg.scene, seed)
         th0 = home_channels() if start is None else np.asarray(start, dtype=float)
         sc.build(object_name, xy, yaw, th0)
@@ -95,6 +100,8 @@ class Teleop:
             op = ScriptedOperator(cfg.operator, sc, rng, self.hand_inertia, dt, HOME_XYZ, HOME_GRIP)
             hand, total = op.hand, op.duration
         else:
+            if max_seconds is None:
+                raise ValueError("Teleop.run: a custom hand needs max_seconds")
             total = float(max_seconds)
         q6, v6 = sc.read()
         grav = sc.gravity(q6)
@@ -119,7 +126,7 @@ class Teleop:
             th_l = encoder(leader.theta, enc)
             grav = sc.gravity(q6)
             obs_f.update(th_f, cmd_f, grav)
-            obs_l.update(th_l, cmd_l, leader.friction())
+            obs_l.update(th_l, cmd_l, leader.b * obs_l.omega)  # modelled viscous friction
             L[k, :5], L[k, 5:10], L[k, 10:] = th_l, obs_l.omega, obs_l.tau_res
             F[k, :5], F[k, 5:10], F[k, 10:] = th_f, obs_f.omega, obs_f.tau_res
             if k % self.ratio == 0:
@@ -135,8 +142,10 @@ class Teleop:
             sc.apply(cmd_f, q6, v6)
             sc.step()
         flags = update_stages(flags, sc.snapshot(), self.thresholds)
-        robot_t = np.arange(n, dtype=np.float64) * dt
-        frame_t = robot_t[:: self.ratio].copy()
+        # t = tick / robot_hz and frame i at i / camera_hz: both correctly rounded quotients of the
+        # same real number, so robot_t[ratio * i] == frame_t[i] exactly (synchronised streams).
+        robot_t = np.arange(n, dtype=np.float64) / float(cfg.robot_hz)
+        frame_t = np.arange(n_frames, dtype=np.float64) / float(cfg.camera_hz)
         info = {"tracking_error_rad": tracking_error(L, F), "force_ratio": force_ratio(L, F),
                 "object_xy": [float(v) for v in xy], "object_yaw": yaw, "duration_s": float(robot_t[-1])}
         return DemoResult(robot_t, L, F, frame_t, frames, flags, int(seed), object_name, info)
