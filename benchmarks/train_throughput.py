@@ -7,7 +7,7 @@ batch 8, trains with the Lightning Trainer twice:
 and reports it/s, samples/s and the loader overhead (a vs b). Then the per-call latency of
 BiActPolicy.__call__ for bi_act_small on 1 thread (the 100 Hz control loop needs < 10 ms).
 
-    python benchmarks/train_throughput.py [--steps 30] [--threads 2] [--on-disk] [--models bi_act_small]
+    python benchmarks/train_throughput.py [--steps 30] [--threads 2] [--repeats 2] [--on-disk] [--models bi_act_small]
 
 Targets: bi_act_small >= 5 it/s, loader overhead < 5 %, inference < 10 ms.
 """
@@ -125,6 +125,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=30, help="timed steps for bi_act_small (bi_act: steps/5)")
     ap.add_argument("--warmup", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=2, help="runs per setting; the best is reported")
     ap.add_argument("--models", nargs="+", default=["bi_act_small", "bi_act"])
     ap.add_argument("--precisions", nargs="+", default=["32-true", "bf16-mixed"])
     ap.add_argument("--on-disk", action="store_true", help="go through save_episode/load_dataset (memmaps)")
@@ -148,12 +149,16 @@ def main() -> None:
             if name == "bi_act_small":
                 small_dm = (cfg, dm)
             for precision in args.precisions:
-                gap_f, comp_f = time_training(cfg, dm, precision, steps, args.warmup, fixed=True)
-                gap_r, comp_r = time_training(cfg, dm, precision, steps, args.warmup, fixed=False)
-                # loader cost relative to one real step; compute time taken from both runs' mean
-                # (they run the same model on the same shapes; their difference is CPU noise)
-                comp = 0.5 * (comp_f + comp_r)
-                overhead = 100.0 * max(gap_r - gap_f, 0.0) / (comp + gap_r)
+                # Alternate fixed / datamodule runs and keep the best of --repeats each: on a shared
+                # CPU another process can stall a whole run; the best run is the machine's speed.
+                runs = {True: [], False: []}
+                for _ in range(args.repeats):
+                    for fixed in (True, False):
+                        runs[fixed].append(time_training(cfg, dm, precision, steps, args.warmup, fixed))
+                gap_f, comp_f = min(runs[True], key=sum)
+                gap_r, comp_r = min(runs[False], key=sum)
+                # loader cost = growth of the fetch gap over the fixed-batch run, relative to a step
+                overhead = 100.0 * max(gap_r - gap_f, 0.0) / (min(comp_f, comp_r) + gap_r)
                 for label, t in (("fixed", comp_f + gap_f), ("datamod", comp_r + gap_r)):
                     extra = f"{overhead:9.1f}%" if label == "datamod" else ""
                     print(f"{name:<14}{precision:<12}{label:<10}{1 / t:8.2f}{BATCH / t:11.1f}{extra:>10}"

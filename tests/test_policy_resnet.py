@@ -6,6 +6,16 @@ import torch
 from dabi_exp.policy import BiActLightningModule, ResNet18
 from dabi_exp.policy.resnet import IGNORED_TORCHVISION_KEYS, FrozenBatchNorm2d
 
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    # These models are tiny: intra-op threads only add synchronisation, and on a shared 2-core box
+    # (another process busy) 2 spinning OpenMP threads made one test ~50x slower. Restored after.
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
 # torchvision.models.resnet18().state_dict(): 122 entries (key, shape), in order. Batch-norm
 # entries include the running statistics and num_batches_tracked (0-d). The last two (fc.weight,
 # fc.bias: the ImageNet classifier) are not built by our backbone (it stops at layer4) and are
@@ -203,8 +213,8 @@ def test_model_backbone_weights_config_loads_file(tmp_path):
     sd = fake_torchvision_state_dict(seed=3)
     path = tmp_path / "rn18.pth"
     torch.save({"state_dict": sd}, path)  # wrapped checkpoints are accepted too
-    cfg = dict(chunk_size=3, hidden_dim=32, dim_feedforward=32, enc_layers=1, dec_layers=1, style_enc_layers=1,
-               nheads=4, backbone=dict(name="resnet18", weights=str(path)))
+    cfg = {'chunk_size': 3, 'hidden_dim': 32, 'dim_feedforward': 32, 'enc_layers': 1, 'dec_layers': 1, 'style_enc_layers': 1,
+               'nheads': 4, 'backbone': {'name': "resnet18", 'weights': str(path)}}
     module = BiActLightningModule(cfg, ["a"], (32, 32))
     torch.testing.assert_close(module.model.backbone.layer4[1].conv2.weight, sd["layer4.1.conv2.weight"])
 
@@ -212,7 +222,7 @@ def test_model_backbone_weights_config_loads_file(tmp_path):
 def test_missing_weights_file_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="model.backbone.weights"):
         ResNet18().load_torchvision_weights(tmp_path / "nope.pth")
-    cfg = dict(backbone=dict(name="resnet18", weights=str(tmp_path / "nope.pth")))
+    cfg = {'backbone': {'name': "resnet18", 'weights': str(tmp_path / "nope.pth")}}
     with pytest.raises(ValueError, match="model.backbone.weights"):
         BiActLightningModule(cfg, ["a"], (32, 32))
 

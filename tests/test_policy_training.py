@@ -11,9 +11,19 @@ from omegaconf import OmegaConf
 from dabi_exp.policy import BiActLightningModule, load_policy, train_policy
 from dabi_exp.policy.synthetic import SyntheticChunkDataset, SyntheticDataModule
 
-TINY = dict(chunk_size=5, batch_size=4, lr=1e-3, hidden_dim=32, dim_feedforward=64, enc_layers=1,
-            dec_layers=1, style_enc_layers=1, nheads=4, dropout=0.0, kl_weight=1.0,
-            backbone=dict(name="small_cnn", channels=[8, 16], lr=1e-3))
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    # These models are tiny: intra-op threads only add synchronisation, and on a shared 2-core box
+    # (another process busy) 2 spinning OpenMP threads made one test ~50x slower. Restored after.
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+TINY = {"chunk_size": 5, "batch_size": 4, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
+            "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "dropout": 0.0, "kl_weight": 1.0,
+            "backbone": {"name": "small_cnn", "channels": [8, 16], "lr": 1e-3}}
 
 
 @pytest.fixture(autouse=True)
@@ -39,14 +49,15 @@ def make_cfg(max_steps=6, seed=0, **trainer_over):
 
 def test_tiny_model_overfits_small_dataset():
     torch.manual_seed(0)
-    ds = SyntheticChunkDataset(n=8, chunk_size=5, image_shape=(24, 32))
-    module = BiActLightningModule({**TINY, "lr": 3e-3, "kl_weight": 0.01}, ds.camera_names, ds.image_shape,
+    ds = SyntheticChunkDataset(n=8, chunk_size=5, image_shape=(16, 16))
+    cfg = {**TINY, "lr": 3e-3, "kl_weight": 0.01, "backbone": {**TINY["backbone"], "lr": 3e-3}}
+    module = BiActLightningModule(cfg, ds.camera_names, ds.image_shape,
                                   stats=ds.normalization_stats())
     batch = {k: torch.stack([ds[i][k] for i in range(len(ds))]) for k in ds[0]}
     opt = module.configure_optimizers()
     module.train()
     first = None
-    for _ in range(300):
+    for _ in range(150):
         out = module.compute_loss(batch)
         opt.zero_grad()
         out["loss"].backward()

@@ -6,9 +6,9 @@ objects: [foam_ball, red_bouncy, pink_bouncy, black_bouncy, table_tennis, bottle
 trials: 5
 # end a trial whose stages have not advanced for this many seconds; null = only the time limit
 stall_seconds: null
-# Evaluation seeds are base_seed + 1000 * seed + trial: disjoint from every demo seed (which are
-# below base_seed) and moved by the top-level `seed`.
-base_seed: 1000000
+# Evaluation seeds are base_seed + 1000 * seed + trial: disjoint from every demo seed (the sim's
+# demo seeds are 31-bit, below 2^31) and moved by the top-level `seed`.
+base_seed: 2147483648
 # Time limit of one rollout in seconds of sim time.
 max_seconds: 30
 # Temporal ensembling of overlapping action chunks (weights exp(-m * i), oldest first).

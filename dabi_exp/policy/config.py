@@ -7,9 +7,10 @@ or plain mapping) into this dataclass and raises ``ValueError`` naming the offen
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 BACKBONES = ("resnet18", "small_cnn")
 
@@ -45,7 +46,7 @@ class BiActConfig:
         return asdict(self)
 
     @classmethod
-    def from_cfg(cls, cfg: Mapping[str, Any] | Any, check_weights_file: bool = True) -> "BiActConfig":
+    def from_cfg(cls, cfg: Mapping[str, Any] | Any, check_weights_file: bool = True) -> BiActConfig:
         try:  # DictConfig -> plain containers, resolving interpolations
             from omegaconf import DictConfig, OmegaConf
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Mapping
 
 import numpy as np
 import torch
@@ -62,7 +62,7 @@ def load_policy(checkpoint_path: str | Path, device: str | torch.device = "cpu")
         raise FileNotFoundError(f"policy checkpoint not found: {path}")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)  # tensors + plain containers only
-    except Exception as exc:  # noqa: BLE001 - truncated / not a torch file
+    except Exception as exc:
         raise ValueError(f"cannot read policy checkpoint {path}: {exc}") from exc
     if not isinstance(ckpt, dict) or "state_dict" not in ckpt or "hyper_parameters" not in ckpt:
         raise ValueError(f"{path} is not a Bi-ACT Lightning checkpoint (no state_dict / hyper_parameters)")

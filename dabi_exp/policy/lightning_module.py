@@ -7,7 +7,8 @@ precision (``trainer.precision=bf16-mixed``) and gradient clipping are the Train
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import lightning.pytorch as pl
 import numpy as np

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import csv
 from argparse import Namespace
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import torch
 from lightning.pytorch.loggers.logger import Logger

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 import torch
@@ -20,7 +20,7 @@ class Normalizer(nn.Module):
         self.register_buffer("action_std", torch.ones(action_dim))
 
     @classmethod
-    def from_stats(cls, stats: Mapping[str, np.ndarray], state_dim: int = 15, action_dim: int = 15) -> "Normalizer":
+    def from_stats(cls, stats: Mapping[str, np.ndarray], state_dim: int = 15, action_dim: int = 15) -> Normalizer:
         norm = cls(state_dim, action_dim)
         norm.set_stats(stats)
         return norm

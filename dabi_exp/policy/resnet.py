@@ -104,7 +104,7 @@ class ResNet18(nn.Module):
             raise FileNotFoundError(f"model.backbone.weights: no such file: {path}")
         try:
             state = torch.load(path, map_location="cpu", weights_only=True)
-        except Exception as exc:  # noqa: BLE001 - any unpickling failure is a bad file
+        except Exception as exc:
             raise ValueError(f"model.backbone.weights: cannot read {path} as a torch state dict: {exc}") from exc
         if isinstance(state, dict) and not any(isinstance(v, torch.Tensor) for v in state.values()):
             for wrapper in ("state_dict", "model"):
@@ -112,7 +112,7 @@ class ResNet18(nn.Module):
                     state = state[wrapper]
                     break
         if not isinstance(state, dict):
-            raise ValueError(f"model.backbone.weights: {path} does not hold a state dict")
+            raise ValueError(f"model.backbone.weights: {path} does not hold a state dict")  # noqa: TRY004
         state = {k.removeprefix("module."): v for k, v in state.items() if k not in IGNORED_TORCHVISION_KEYS}
         own = self.state_dict()
         missing = sorted(set(own) - set(state))

@@ -88,12 +88,12 @@ def synthetic_episodes(n_episodes: int = 3, seconds: float = 1.0, image_shape=(9
     h, w = image_shape
     episodes = []
     for e in range(n_episodes):
-        n_robot = int(round(seconds * robot_hz))
+        n_robot = round(seconds * robot_hz)
         robot_t = np.arange(n_robot, dtype=np.float64) / robot_hz
         phase = 2 * np.pi * robot_t[:, None] * (0.5 + 0.1 * np.arange(15)[None]) + e
         leader = np.sin(phase).astype(np.float32)
         follower = np.sin(phase - 0.05).astype(np.float32)
-        n_frames = int(round(seconds * camera_hz))
+        n_frames = round(seconds * camera_hz)
         frame_t = np.arange(n_frames, dtype=np.float64) / camera_hz
         cams = {name: CameraStream(t=frame_t.copy(),
                                    frames=rng.integers(0, 256, (n_frames, h, w, 3), dtype=np.uint8))
