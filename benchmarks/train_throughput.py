@@ -27,7 +27,7 @@ from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
 from dabi_exp.policy import BiActLightningModule, BiActPolicy
-from dabi_exp.policy.synthetic import synthetic_episodes
+from dabi_exp.source.synthetic import synthetic_episode
 
 ROOT = Path(__file__).resolve().parents[1]
 IMAGE_SHAPE = (96, 128)
@@ -73,7 +73,7 @@ def make_datamodule(chunk_size: int, on_disk: bool, tmp: Path):
     from dabi_exp.augment import Dabi
     from dabi_exp.data import DabiDataModule
 
-    episodes = synthetic_episodes(n_episodes=5, seconds=2.0, image_shape=IMAGE_SHAPE)
+    episodes = [synthetic_episode(duration=2.0, image_shape=IMAGE_SHAPE, seed=i) for i in range(5)]
     if on_disk:
         from dabi_exp.recording import load_dataset, save_episode, write_dataset_info
 

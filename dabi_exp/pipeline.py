@@ -54,16 +54,26 @@ def write_resolved_config(cfg: DictConfig, run_dir: Path) -> Path:
     return atomic_write_text(Path(run_dir) / "config_resolved.yaml", OmegaConf.to_yaml(cfg, resolve=True))
 
 
+def route_lightning_logs_through_hydra() -> None:
+    """Lightning attaches its own console handlers; under Hydra's root handlers (console + the
+    job's log file) every line would print twice. Let its records propagate to root only."""
+    for name in ("lightning.pytorch", "lightning.fabric", "lightning"):
+        logger = logging.getLogger(name)
+        if logging.getLogger().handlers:
+            logger.handlers.clear()
+            logger.propagate = True
+
+
 def run_pipeline(cfg: DictConfig, run_dir: str | Path) -> dict | None:
     """Run one job of the study in ``run_dir``; returns the evaluation results (None if skipped)."""
-    from dabi_exp.data import DabiDataModule
-    from dabi_exp.policy.training import train_policy
-
     import torch
 
+    from dabi_exp.data import DabiDataModule
+    from dabi_exp.policy.training import train_policy
     from dabi_exp.threads import job_threads, launcher_jobs
 
     run_dir = Path(run_dir)
+    route_lightning_logs_through_hydra()
     augmenter = check_config(cfg)
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
     write_resolved_config(cfg, run_dir)

@@ -12,3 +12,15 @@ def synthetic_root(tmp_path):
     from dabi_exp.source.synthetic import write_synthetic_dataset
 
     return write_synthetic_dataset(tmp_path / "rec", n_episodes=2, duration=2.0, image_shape=(48, 64))
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    # Test models are tiny: intra-op threads only add synchronisation, and on a shared 2-core box
+    # (another process busy) 2 spinning OpenMP threads made one training test ~50x slower.
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -7,16 +7,6 @@ from omegaconf import OmegaConf
 
 from dabi_exp.policy import BiActConfig, BiActLightningModule, Normalizer, kl_divergence, masked_l1
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    # These models are tiny: intra-op threads only add synchronisation, and on a shared 2-core box
-    # (another process busy) 2 spinning OpenMP threads made one test ~50x slower. Restored after.
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
 TINY = {"chunk_size": 5, "batch_size": 4, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
             "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "dropout": 0.0, "kl_weight": 1.0,
             "backbone": {"name": "small_cnn", "channels": [8, 16], "lr": 1e-3}}

@@ -6,16 +6,6 @@ import torch
 from dabi_exp.policy import BiActLightningModule, ResNet18
 from dabi_exp.policy.resnet import IGNORED_TORCHVISION_KEYS, FrozenBatchNorm2d
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    # These models are tiny: intra-op threads only add synchronisation, and on a shared 2-core box
-    # (another process busy) 2 spinning OpenMP threads made one test ~50x slower. Restored after.
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
 # torchvision.models.resnet18().state_dict(): 122 entries (key, shape), in order. Batch-norm
 # entries include the running statistics and num_batches_tracked (0-d). The last two (fc.weight,
 # fc.bias: the ImageNet classifier) are not built by our backbone (it stops at layer4) and are

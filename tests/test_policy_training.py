@@ -11,16 +11,6 @@ from omegaconf import OmegaConf
 from dabi_exp.policy import BiActLightningModule, load_policy, train_policy
 from dabi_exp.policy.synthetic import SyntheticChunkDataset, SyntheticDataModule
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    # These models are tiny: intra-op threads only add synchronisation, and on a shared 2-core box
-    # (another process busy) 2 spinning OpenMP threads made one test ~50x slower. Restored after.
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
 TINY = {"chunk_size": 5, "batch_size": 4, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
             "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "dropout": 0.0, "kl_weight": 1.0,
             "backbone": {"name": "small_cnn", "channels": [8, 16], "lr": 1e-3}}
@@ -152,9 +142,9 @@ def test_bad_model_config_fails_before_training(tmp_path):
 def test_train_policy_on_the_real_datamodule(tmp_path):
     from dabi_exp.augment import Dabi
     from dabi_exp.data import DabiDataModule
-    from dabi_exp.policy.synthetic import synthetic_episodes
+    from dabi_exp.source.synthetic import synthetic_episode
 
-    episodes = synthetic_episodes(n_episodes=3, seconds=0.3, image_shape=(24, 32))
+    episodes = [synthetic_episode(duration=0.3, image_shape=(24, 32), seed=i) for i in range(3)]
     dm = DabiDataModule(episodes, Dabi(), chunk_size=TINY["chunk_size"], batch_size=4, val_fraction=0.34)
     last = train_policy(make_cfg(max_steps=4), dm, tmp_path)
     policy = load_policy(last)

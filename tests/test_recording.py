@@ -8,7 +8,13 @@ import pytest
 import yaml
 
 from dabi_exp.recording import (
-    ROBOT_COLUMNS, CameraStream, Episode, RecordingError, load_dataset, load_episode, save_episode,
+    ROBOT_COLUMNS,
+    CameraStream,
+    Episode,
+    RecordingError,
+    load_dataset,
+    load_episode,
+    save_episode,
     write_dataset_info,
 )
 from dabi_exp.source.synthetic import synthetic_episode

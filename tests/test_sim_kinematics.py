@@ -64,8 +64,8 @@ def test_ik_unreachable_raises():
         K.inverse_kinematics((0.6, 0, 0.1), math.pi / 2)
 
 
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 
 @settings(max_examples=60, deadline=None)

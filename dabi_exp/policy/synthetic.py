@@ -75,29 +75,3 @@ class SyntheticDataModule(pl.LightningDataModule):
 
     def val_dataloader(self):
         return [] if self.val_dataset is None else DataLoader(self.val_dataset, batch_size=self.batch_size)
-
-
-def synthetic_episodes(n_episodes: int = 3, seconds: float = 1.0, image_shape=(96, 128),
-                       cameras=("overhead", "gripper"), robot_hz: int = 1000, camera_hz: int = 100,
-                       seed: int = 0) -> list:
-    """In-memory ``dabi_exp.recording.Episode`` objects in the real format (1000 Hz robot,
-    100 Hz cameras on the robot clock, uint8 frames), for driving the real DabiDataModule."""
-    from dabi_exp.recording import CameraStream, Episode
-
-    rng = np.random.default_rng(seed)
-    h, w = image_shape
-    episodes = []
-    for e in range(n_episodes):
-        n_robot = round(seconds * robot_hz)
-        robot_t = np.arange(n_robot, dtype=np.float64) / robot_hz
-        phase = 2 * np.pi * robot_t[:, None] * (0.5 + 0.1 * np.arange(15)[None]) + e
-        leader = np.sin(phase).astype(np.float32)
-        follower = np.sin(phase - 0.05).astype(np.float32)
-        n_frames = round(seconds * camera_hz)
-        frame_t = np.arange(n_frames, dtype=np.float64) / camera_hz
-        cams = {name: CameraStream(t=frame_t.copy(),
-                                   frames=rng.integers(0, 256, (n_frames, h, w, 3), dtype=np.uint8))
-                for name in cameras}
-        episodes.append(Episode(robot_t=robot_t, leader=leader, follower=follower, cameras=cams,
-                                meta={"object": "foam_ball", "trained": True, "source": "sim", "index": e}))
-    return episodes

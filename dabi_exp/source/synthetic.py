@@ -11,7 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from dabi_exp.recording import (
-    N_JOINTS, CameraStream, Episode, save_episode, write_dataset_info,
+    N_JOINTS,
+    CameraStream,
+    Episode,
+    save_episode,
+    write_dataset_info,
 )
 
 
