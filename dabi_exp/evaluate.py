@@ -41,9 +41,14 @@ def evaluate(cfg: DictConfig) -> dict:
         raise ValueError("evaluation rolls out in the sim: use source=sim (this checkpoint was trained "
                          f"on source={source_cfg.get('kind')}; add use_run_source=false)")
     out_dir = Path(str(cfg.out_dir)) if cfg.out_dir else (run / "eval" if run else checkpoint.parent / "eval")
+    import torch
+
+    from dabi_exp.threads import job_threads, launcher_jobs
+
+    torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
     results = evaluate_checkpoint(checkpoint, source_cfg, cfg.eval, out_dir, method=method, seed=int(cfg.seed))
-    table_dir = out_dir.parent if out_dir.name == "eval" else out_dir
-    print(run_table(table_dir))
+    # the table of this evaluation: its run dir when results sit in <run>/eval/, else the file itself
+    print(run_table(out_dir.parent if out_dir.name == "eval" else out_dir / "results.json", write_files=False))
     return results
 
 

@@ -89,3 +89,12 @@ def test_user_augmenter_from_own_package_and_config_dir(tmp_path, cache_dir):
               env_extra={"PYTHONPATH": f"{pkg}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"})
     methods = {r["method"] for r in read_csv(sweep / "table2.csv")}
     assert methods == {"dabi", "backward"}
+
+
+def test_submitit_local_launcher_runs_the_same_sweep(tmp_path, cache_dir):
+    # the cluster path without a cluster: Hydra's submitit launcher, local executor
+    sweep = tmp_path / "sweep"
+    run_sweep(sweep, cache_dir, "hydra/launcher=submitit_local", "augment=dabi", "eval.objects=[foam_ball]",
+              "hydra.launcher.timeout_min=20")
+    rows = read_csv(sweep / "table2.csv")
+    assert [(r["method"], r["object"]) for r in rows] == [("dabi", "foam_ball")]

@@ -1,0 +1,98 @@
+"""Trial bookkeeping of the evaluator with a scripted env and policy: failures end trials, never runs."""
+
+import numpy as np
+import pytest
+
+from dabi_exp.evaluation.rollout import run_trial
+from dabi_exp.objects import STAGES
+from dabi_exp.policy.inference import TemporalEnsembler
+
+
+class Obs:
+    def __init__(self, t):
+        self.images = {"overhead": np.zeros((4, 6, 3), np.uint8), "gripper": np.zeros((4, 6, 3), np.uint8)}
+        self.state = np.zeros(15, np.float32)
+        self.t = t
+
+
+class ScriptedEnv:
+    """Stage k is reached after `at[k]` steps; optionally raises at step `boom`."""
+
+    joint_limits = (-np.ones(5), np.ones(5))
+
+    def __init__(self, at=(3, 5, 7, 9, 11), boom=None, regress=False):
+        self.at, self.boom, self.regress = at, boom, regress
+        self.refs = []
+
+    def reset(self, object_name, seed):
+        self.n = 0
+        return Obs(0.0)
+
+    def step(self, ref):
+        self.n += 1
+        self.refs.append(ref)
+        if self.boom is not None and self.n == self.boom:
+            raise RuntimeError("physics exploded")
+        flags = {s: self.n >= a for s, a in zip(STAGES, self.at)}
+        if self.regress:  # a detector glitch: later stage without the earlier one
+            flags = {"open": False, "pick": True}
+        return Obs(self.n / 100), flags
+
+
+class ConstantPolicy:
+    camera_names = ["overhead", "gripper"]
+    chunk_size = 3
+
+    def __init__(self, value=0.0):
+        self.value = value
+
+    def __call__(self, images, state):
+        assert images.shape == (2, 3, 4, 6)
+        return np.full((3, 15), self.value, np.float32)
+
+
+def test_completed_trial_stops_at_close():
+    out = run_trial(ScriptedEnv(), ConstantPolicy(), TemporalEnsembler(3), "foam_ball", 7, max_steps=100)
+    assert out.reason == "completed" and out.steps == 11 and all(out.stages.values())
+    assert out.seed == 7 and len(out.inference_ms) == 11
+
+
+def test_time_limit_keeps_stages_reached():
+    out = run_trial(ScriptedEnv(), ConstantPolicy(), None, "foam_ball", 0, max_steps=6)
+    assert out.reason == "time limit"
+    assert out.stages == {"open": True, "pick": True, "move": False, "place": False, "close": False}
+
+
+def test_nan_policy_fails_the_trial_not_the_run():
+    env = ScriptedEnv()
+    out = run_trial(env, ConstantPolicy(np.nan), TemporalEnsembler(3), "foam_ball", 0, max_steps=50)
+    assert out.reason == "policy output NaN/inf" and not any(out.stages.values()) and env.refs == []
+
+
+def test_reference_outside_joint_limits_ends_the_trial():
+    out = run_trial(ScriptedEnv(), ConstantPolicy(3.0), None, "foam_ball", 0, max_steps=50)
+    assert out.reason.startswith("reference leaves joint limits (joint 0")
+
+
+def test_sim_exception_is_recorded():
+    out = run_trial(ScriptedEnv(boom=6), ConstantPolicy(), None, "glue_jar", 0, max_steps=50)
+    assert out.reason == "error: RuntimeError: physics exploded"
+    assert out.stages["pick"] and not out.stages["move"]
+
+
+def test_stall_ends_a_stuck_trial():
+    out = run_trial(ScriptedEnv(at=(2, 10**9, 10**9, 10**9, 10**9)), ConstantPolicy(), None, "foam_ball", 0,
+                    max_steps=1000, stall_steps=20)
+    assert out.reason == "no stage progress for 20 steps" and out.steps == 22
+
+
+def test_flags_made_cumulative():
+    out = run_trial(ScriptedEnv(regress=True), ConstantPolicy(), None, "foam_ball", 0, max_steps=3)
+    assert not any(out.stages.values())
+
+
+@pytest.mark.parametrize("ensemble", [True, False])
+def test_reference_is_the_ensembled_action(ensemble):
+    env = ScriptedEnv()
+    run_trial(env, ConstantPolicy(0.25), TemporalEnsembler(3) if ensemble else None, "foam_ball", 0, max_steps=2)
+    np.testing.assert_allclose(env.refs[0], np.full(15, 0.25))
