@@ -56,7 +56,7 @@ def test_smoke_sweep_produces_table2_from_real_rollouts(tmp_path, cache_dir):
         trial = results["objects"][0]["trials"][0]
         assert trial["steps"] > 0 and trial["reason"]  # a real rollout ran
     # every job trained on the same demonstrations: exactly one recording in the cache
-    assert len([p for p in (cache_dir / "recordings").iterdir() if p.name.startswith("sim-")]) == 1
+    assert len([p for p in (cache_dir / "recordings").iterdir() if p.is_dir()]) == 1
 
 
 def test_user_augmenter_from_own_package_and_config_dir(tmp_path, cache_dir):

@@ -22,8 +22,8 @@ model:
     channels: [16, 32, 32, 64]
 
 trainer:
-  max_steps: 20
-  val_check_interval: 20
+  max_steps: 40
+  val_check_interval: 40
   limit_val_batches: 2
   log_every_n_steps: 5
 
