@@ -15,7 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from dabi_exp.augment import Augmenter
 from dabi_exp.recording import load_dataset
-from dabi_exp.report.results import atomic_write_text
+from dabi_exp.atomic_io import atomic_write_text
 from dabi_exp.source import prepare_recordings, source_kind
 
 log = logging.getLogger(__name__)

@@ -29,6 +29,8 @@ import cv2
 import numpy as np
 import yaml
 
+from dabi_exp.atomic_io import atomic_write_text
+
 FORMAT = "dabi-recording/1"
 JOINTS: tuple[str, ...] = ("j0", "j1", "j2", "j3", "gripper")
 N_JOINTS = len(JOINTS)
@@ -87,18 +89,6 @@ class Episode:
 # --------------------------------------------------------------------------------------------
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_dataset_info(
     root: str | Path,
     robot_hz: float = 1000,
@@ -118,7 +108,7 @@ def write_dataset_info(
         **extra,
     }
     path = Path(root) / "dataset.yaml"
-    _atomic_write_text(path, yaml.safe_dump(info, sort_keys=False))
+    atomic_write_text(path, yaml.safe_dump(info, sort_keys=False))
     return path
 
 
@@ -331,7 +321,7 @@ def _write_frame_cache(cam_dir: Path, files: list[Path], frames: np.ndarray) -> 
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    _atomic_write_text(key_file, json.dumps({"fingerprint": _fingerprint(files),
+    atomic_write_text(key_file, json.dumps({"fingerprint": _fingerprint(files),
                                              "shape": list(frames.shape)}))
 
 

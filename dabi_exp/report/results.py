@@ -15,12 +15,11 @@ are cumulative as in the paper's Table II: a stage counts only if every earlier 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from dabi_exp.atomic_io import atomic_write_bytes, atomic_write_text  # noqa: F401 (re-exported)
 from dabi_exp.objects import ALL_OBJECTS, OBJECTS
 from dabi_exp.objects import STAGES as _STAGES
 
@@ -161,28 +160,3 @@ def load_results(path) -> dict:
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}: not valid JSON: {e}") from e
     return validate_results(data, where=str(path))
-
-
-def atomic_write_bytes(path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same directory + os.replace, so a
-    reader never sees a half-written file (also safe with concurrent writers: last one wins)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
-
-
-def atomic_write_text(path, text: str) -> Path:
-    return atomic_write_bytes(path, text.encode("utf-8"))
