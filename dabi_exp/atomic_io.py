@@ -8,6 +8,18 @@ import tempfile
 from pathlib import Path
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def publish_mode(path, directory: bool = False) -> None:
+    """mkstemp/mkdtemp create private (0600/0700) entries; give the final file the mode a plain
+    open() would (0666/0777 minus the umask), so tables and recordings are readable by others."""
+    os.chmod(path, (0o777 if directory else 0o666) & ~_umask())
+
+
 def atomic_write_bytes(path, data: bytes) -> Path:
     """Write ``data`` to ``path`` via a temporary file in the same directory + os.replace, so a
     reader never sees a half-written file (also safe with concurrent writers: last one wins)."""
@@ -15,6 +27,7 @@ def atomic_write_bytes(path, data: bytes) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        publish_mode(tmp)
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()

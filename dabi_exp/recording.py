@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 import yaml
 
-from dabi_exp.atomic_io import atomic_write_text
+from dabi_exp.atomic_io import atomic_write_text, publish_mode
 
 FORMAT = "dabi-recording/1"
 JOINTS: tuple[str, ...] = ("j0", "j1", "j2", "j3", "gripper")
@@ -139,6 +139,7 @@ def save_episode(episode: Episode, path: str | Path, image_format: str = "png") 
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
     try:
+        publish_mode(tmp, directory=True)
         meta = _plain(dict(episode.meta))
         (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
         table = np.column_stack(
@@ -316,6 +317,7 @@ def _write_frame_cache(cam_dir: Path, files: list[Path], frames: np.ndarray) -> 
     fd, tmp = tempfile.mkstemp(dir=npy.parent, prefix=".frames.", suffix=".npy")
     os.close(fd)
     try:
+        publish_mode(tmp)
         np.save(tmp, np.ascontiguousarray(frames, dtype=np.uint8))
         os.replace(tmp, npy)
     except BaseException:

@@ -195,3 +195,19 @@ def test_episode_arrays_must_be_15_dim(tmp_path):
     bad = Episode(ep.robot_t, ep.leader[:, :14], ep.follower, ep.cameras, ep.meta)
     with pytest.raises(RecordingError, match="leader must have shape"):
         save_episode(bad, tmp_path / "e")
+
+
+def test_written_files_are_not_private(tmp_path):
+    import os
+    import stat
+
+    ep = synthetic_episode(duration=0.2, image_shape=(8, 8))
+    write_dataset_info(tmp_path)
+    save_episode(ep, tmp_path / "episode_0000")
+    mask = os.umask(0)
+    os.umask(mask)
+    for p in [tmp_path / "dataset.yaml", tmp_path / "episode_0000",
+              tmp_path / "episode_0000" / "cameras" / "overhead" / ".cache" / "frames.npy"]:
+        mode = stat.S_IMODE(p.stat().st_mode)
+        expected = (0o777 if p.is_dir() else 0o666) & ~mask
+        assert mode == expected, f"{p}: {oct(mode)}"

@@ -19,6 +19,7 @@ from filelock import FileLock
 from omegaconf import DictConfig, OmegaConf
 
 import dabi_exp
+from dabi_exp.atomic_io import publish_mode
 from dabi_exp.recording import RecordingError, load_dataset_info
 
 log = logging.getLogger(__name__)
@@ -79,6 +80,7 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
 
         tmp = Path(tempfile.mkdtemp(dir=root.parent, prefix=f".{root.name}.", suffix=".tmp"))
         try:
+            publish_mode(tmp, directory=True)
             record_sim_dataset(source_cfg, tmp, progress=progress)
             info_path = tmp / "dataset.yaml"
             info = load_dataset_info(tmp)
