@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import as_cfg, check_source_cfg
-from .control import ControlParams, JointObserver, encoder, follower_ref
-from .scene import CAMERA_NAMES, Scene, channel_limits
-from .stages import StageThresholds, empty_stages, update_stages
+from .control import JointObserver, encoder, follower_ref
+from .rig import SimRig
+from .scene import CAMERA_NAMES, channel_limits
+from .stages import empty_stages, update_stages
 from .teleop import home_channels, object_placement
 
 
@@ -21,7 +21,7 @@ class Observation:
     t: float  # s since reset (robot clock)
 
 
-class PutInDrawerEnv:
+class PutInDrawerEnv(SimRig):
     """``reset(object_name, seed)`` then ``step(leader_ref)`` once per camera period.
 
     Deterministic: the world is rebuilt on every reset, the object pose comes from ``seed`` only
@@ -32,14 +32,7 @@ class PutInDrawerEnv:
     camera_names: tuple[str, ...] = CAMERA_NAMES
 
     def __init__(self, source_cfg):
-        source_cfg = as_cfg(source_cfg)
-        check_source_cfg(source_cfg)
-        self.cfg = source_cfg
-        self.dt = 1.0 / float(source_cfg.robot_hz)
-        self.ratio = int(round(float(source_cfg.robot_hz) / float(source_cfg.camera_hz)))
-        self.params = ControlParams.from_cfg(source_cfg.control, source_cfg.robot_hz)
-        self.thresholds = StageThresholds.from_cfg(source_cfg.stages)
-        self.scene = Scene(source_cfg.scene, self.dt, (source_cfg.image.height, source_cfg.image.width))
+        super().__init__(source_cfg)
         self.joint_limits = channel_limits()  # (lower[5], upper[5]) of the angle channels
         self.stages = empty_stages()
         self.object_name: str | None = None
@@ -102,9 +95,6 @@ class PutInDrawerEnv:
             self._sense()
         self.stages = update_stages(self.stages, sc.snapshot(), self.thresholds)
         return self._observation(), dict(self.stages)
-
-    def close(self) -> None:
-        self.scene.close()
 
     def __enter__(self) -> PutInDrawerEnv:
         return self

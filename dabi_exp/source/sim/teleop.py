@@ -9,11 +9,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import kinematics as K
-from .config import as_cfg
-from .control import ControlParams, JointObserver, LeaderModel, bilateral_refs, encoder
+from .control import JointObserver, LeaderModel, bilateral_refs, encoder
 from .operator import ScriptedOperator, ik_down
-from .scene import CAMERA_NAMES, Scene
-from .stages import StageThresholds, empty_stages, update_stages
+from .rig import SimRig
+from .scene import CAMERA_NAMES
+from .stages import empty_stages, update_stages
 
 HOME_XYZ = (0.14, 0.0, 0.12)  # tool point at the start of every demo / rollout
 HOME_GRIP = -0.008
@@ -67,23 +67,14 @@ def force_ratio(leader: np.ndarray, follower: np.ndarray, channels=slice(0, 5)) 
     return float(np.linalg.norm(tl + tf) / (np.linalg.norm(tl) + np.linalg.norm(tf) + 1e-12))
 
 
-class Teleop:
+class Teleop(SimRig):
     """Reusable rig (one pybullet client). ``run(object_name, seed, render)`` records one demo."""
 
     def __init__(self, source_cfg):
-        source_cfg = as_cfg(source_cfg)
-        self.cfg = source_cfg
-        self.dt = 1.0 / float(source_cfg.robot_hz)
-        self.ratio = int(round(float(source_cfg.robot_hz) / float(source_cfg.camera_hz)))
-        self.params = ControlParams.from_cfg(source_cfg.control, source_cfg.robot_hz)
-        self.thresholds = StageThresholds.from_cfg(source_cfg.stages)
-        self.scene = Scene(source_cfg.scene, self.dt, (source_cfg.image.height, source_cfg.image.width))
+        super().__init__(source_cfg)
         # Inertia the operator's hand moves: with DOBs both sides act as J_n, and the force channel
         # makes the pair's common mode obey 2 J_n θ̈ = Kf τ_hand.
         self.hand_inertia = 2 * self.params.nominal_inertia / np.maximum(self.params.kf, 0.05)
-
-    def close(self) -> None:
-        self.scene.close()
 
     def run(self, object_name: str, seed: int, render: bool = True, max_seconds: float | None = None,
             hand=None, start: np.ndarray | None = None) -> DemoResult:
