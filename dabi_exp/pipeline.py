@@ -41,8 +41,13 @@ def build_augmenter(augment_cfg: DictConfig) -> Augmenter:
 
 def check_config(cfg: DictConfig) -> Augmenter:
     """Everything that can be checked before any recording or training starts."""
+    from dabi_exp.policy.config import BiActConfig
+    from dabi_exp.policy.training import validate_trainer_cfg
+
     kind = source_kind(cfg.source)
     augmenter = build_augmenter(cfg.augment)
+    BiActConfig.from_cfg(cfg.model)  # ValueError naming model.<key>
+    validate_trainer_cfg(cfg.trainer)  # ValueError naming trainer.<key>
     if cfg.eval.enabled and kind == "sim":
         from dabi_exp.evaluation.evaluator import check_eval_cfg
 

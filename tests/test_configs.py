@@ -48,6 +48,10 @@ def test_window_parameters_flow_into_the_augmenter():
     (["eval.objects=[foam_ball,teapot]"], "eval.objects: unknown object"),
     (["eval.trials=0"], "eval.trials"),
     (["source.kind=video"], "source.kind"),
+    (["model.chunk_size=0"], "model.chunk_size"),
+    (["model.backbone.name=vgg"], "model.backbone.name"),
+    (["model.backbone.name=resnet18", "model.backbone.weights=/no/such/resnet18.pth"], "model.backbone.weights"),
+    (["+trainer.callbacks=[]"], "trainer.callbacks"),
 ])
 def test_bad_config_fails_before_any_work(overrides, match):
     with pytest.raises(ValueError, match=match):
