@@ -74,6 +74,22 @@ def _caption_lines(col: Collection) -> list[str]:
 # --------------------------------------------------------------------------- markdown
 
 
+def _object_rows(col: Collection, method: str):
+    """Table order of one method's object rows: (first row of the method, group, first of group, cell)."""
+    first_row = True
+    for group in ("trained", "untrained"):
+        for i, obj in enumerate(col.objects(method, group)):
+            yield first_row, group, i == 0, col.cells[(method, obj)]
+            first_row = False
+
+
+def _mean_rows(col: Collection, method: str):
+    """One method's mean rows: (first mean row, group, group aggregate) for trained/untrained/all."""
+    groups = [g for g in ("trained", "untrained", "all") if (method, g) in col.groups]
+    for i, group in enumerate(groups):
+        yield i == 0, group, col.groups[(method, group)]
+
+
 def format_markdown(collection: Collection, title: str = "Table II — Put-in-Drawer") -> str:
     """The whole report (table, per-method summary with Wilson CIs, problems) as markdown."""
     col = collection
@@ -86,39 +102,18 @@ def format_markdown(collection: Collection, title: str = "Table II — Put-in-Dr
         out.append("| " + " | ".join(head) + " |")
         out.append("|" + "|".join(["---"] * 3 + ["---:"] * (len(COLUMNS) + 1)) + "|")
         for method in col.methods:
-            first_row = True
-            for group in ("trained", "untrained"):
-                objs = col.objects(method, group)
-                for i, obj in enumerate(objs):
-                    c = col.cells[(method, obj)]
-                    paper = c.paper()
-                    cells = [
-                        f"{_ours(c.mean, c.std, k, ' ± ')} ({_paper(paper, k)})" for k in COLUMNS
-                    ]
-                    out.append(
-                        "| "
-                        + " | ".join(
-                            [
-                                f"**{_method_title(method)}**" if first_row else "",
-                                GROUP_TITLES[group] if i == 0 else "",
-                                c.label,
-                                *cells,
-                                str(c.trials),
-                            ]
-                        )
-                        + " |"
-                    )
-                    first_row = False
-            for i, group in enumerate(g for g in ("trained", "untrained", "all")
-                                      if (method, g) in col.groups):
-                g = col.groups[(method, group)]
+            for first_row, group, first_of_group, c in _object_rows(col, method):
+                paper = c.paper()
+                cells = [f"{_ours(c.mean, c.std, k, ' ± ')} ({_paper(paper, k)})" for k in COLUMNS]
+                out.append("| " + " | ".join([
+                    f"**{_method_title(method)}**" if first_row else "",
+                    GROUP_TITLES[group] if first_of_group else "",
+                    c.label, *cells, str(c.trials),
+                ]) + " |")
+            for first_mean, group, g in _mean_rows(col, method):
                 cells = [f"{_ours(g.mean, g.std, k, ' ± ')} ({_paper(g.paper, k)})" for k in COLUMNS]
-                out.append(
-                    "| "
-                    + " | ".join(["", "*Mean*" if i == 0 else "", f"*{GROUP_TITLES[group]}*",
-                                  *cells, str(g.trials)])
-                    + " |"
-                )
+                out.append("| " + " | ".join(["", "*Mean*" if first_mean else "", f"*{GROUP_TITLES[group]}*",
+                                              *cells, str(g.trials)]) + " |")
         out += ["", "### Full-task success per method (all objects, all trials pooled)", ""]
         out.append(
             "| Method | Paper | Seeds | Trials | Successes | Total [%] | 95% Wilson CI [%] "
@@ -192,38 +187,32 @@ def format_latex(collection: Collection) -> str:
     if col.empty:
         out.append(f"    \\multicolumn{{{n_cols}}}{{c}}{{No results to table.}} \\\\ \\hline")
     for method in col.methods:
-        first_row = True
-        for group in ("trained", "untrained"):
-            objs = col.objects(method, group)
-            for i, obj in enumerate(objs):
-                c = col.cells[(method, obj)]
-                paper = c.paper()
-                cells = [
-                    f"${_ours(c.mean, c.std, k, _PM_TEX)}$ ({tex_escape(_paper(paper, k))})"
-                    for k in COLUMNS
-                ]
-                out.append(
-                    "    "
-                    + " & ".join([
-                        tex_escape(_method_title(method)) if first_row else "",
-                        GROUP_TITLES[group] if i == 0 else "",
-                        tex_escape(c.label), *cells, str(c.trials),
-                    ])
-                    + r" \\"
-                )
-                first_row = False
-            if objs:
+        rows = list(_object_rows(col, method))
+        for n, (first_row, group, first_of_group, c) in enumerate(rows):
+            paper = c.paper()
+            cells = [
+                f"${_ours(c.mean, c.std, k, _PM_TEX)}$ ({tex_escape(_paper(paper, k))})"
+                for k in COLUMNS
+            ]
+            out.append(
+                "    "
+                + " & ".join([
+                    tex_escape(_method_title(method)) if first_row else "",
+                    GROUP_TITLES[group] if first_of_group else "",
+                    tex_escape(c.label), *cells, str(c.trials),
+                ])
+                + r" \\"
+            )
+            if n + 1 == len(rows) or rows[n + 1][1] != group:  # a rule under each group
                 out.append(r"    \cline{2-" + str(n_cols) + "}")
-        for i, group in enumerate(g for g in ("trained", "untrained", "all")
-                                  if (method, g) in col.groups):
-            g = col.groups[(method, group)]
+        for first_mean, group, g in _mean_rows(col, method):
             cells = [
                 f"${_ours(g.mean, g.std, k, _PM_TEX)}$ ({tex_escape(_paper(g.paper, k))})"
                 for k in COLUMNS
             ]
             out.append(
                 "    "
-                + " & ".join(["", r"\textit{Mean}" if i == 0 else "",
+                + " & ".join(["", r"\textit{Mean}" if first_mean else "",
                               r"\textit{" + GROUP_TITLES[group] + "}", *cells, str(g.trials)])
                 + r" \\"
             )
