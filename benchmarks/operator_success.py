@@ -1,6 +1,11 @@
 """Scripted-operator success per object and stage (no cameras), over N seeds.
 
-    nice python benchmarks/operator_success.py [--seeds 10] [--objects foam_ball,...]
+    OMP_NUM_THREADS=1 nice python benchmarks/operator_success.py [--seeds 10] [--objects foam_ball,...]
+        [--fixed] [--range-scale 1.2]
+
+The operator plans from the true poses (cabinet, drawer, object) of each seed's placement.
+``--fixed`` runs the scene before placement variation (conf/source/sim_fixed.yaml);
+``--range-scale`` widens the placement jitter ranges as evaluation does (eval.placement_range).
 """
 
 from __future__ import annotations
@@ -23,8 +28,19 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--objects", default=",".join(ALL_OBJECTS))
+    ap.add_argument("--fixed", action="store_true", help="the scene before placement variation")
+    ap.add_argument("--range-scale", type=float, default=1.0, help="widen placement jitter ranges")
     args = ap.parse_args()
     cfg = OmegaConf.load(ROOT / "conf/source/sim.yaml")
+    if args.fixed:
+        fixed = OmegaConf.load(ROOT / "conf/source/sim_fixed.yaml")
+        fixed.pop("defaults")
+        cfg = OmegaConf.merge(cfg, fixed)
+    cfg.scene.object_jitter = float(cfg.scene.object_jitter) * args.range_scale
+    cfg.scene.cabinet_jitter = float(cfg.scene.cabinet_jitter) * args.range_scale
+    print(f"scene: cabinet_jitter ±{cfg.scene.cabinet_jitter:.3f} m, object_jitter ±{cfg.scene.object_jitter:.3f} m, "
+          f"operator speed {list(cfg.operator.speed_range)}, pause_prob {cfg.operator.pause_prob}, "
+          f"correction_prob {cfg.operator.correction_prob}")
     rig = Teleop(cfg)
     print(f"{'object':14s} " + " ".join(f"{s:>5s}" for s in STAGES) + "  total  track_rad  force_ratio  s/demo")
     t_all = time.time()

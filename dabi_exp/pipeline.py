@@ -84,6 +84,8 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path) -> dict | None:
     write_resolved_config(cfg, run_dir)
     root = prepare_recordings(cfg.source, cfg.cache_dir)
     episodes = load_dataset(root, progress=True)
+    if not getattr(augmenter, "trains_policy", True):  # augment=replay: Table II's blind floor
+        return run_blind_replay(cfg, run_dir, episodes)
     datamodule = DabiDataModule(episodes, augmenter, chunk_size=cfg.data.chunk_size,
                                 batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
                                 split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers)
@@ -101,5 +103,20 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path) -> dict | None:
 
     results = evaluate_checkpoint(checkpoint, cfg.source, cfg.eval, run_dir / "eval",
                                   method=str(cfg.method), seed=int(cfg.seed))
+    print(run_table(run_dir))
+    return results
+
+
+def run_blind_replay(cfg: DictConfig, run_dir: Path, episodes) -> dict | None:
+    """The ``replay`` job of a sweep: no training; the demos replayed open loop on the same
+    evaluation set as every method, written where a method's results go."""
+    if not cfg.eval.enabled or source_kind(cfg.source) != "sim":
+        log.info("augment=replay needs eval.enabled and a simulated source: nothing to do")
+        return None
+    from dabi_exp.evaluation.replay import evaluate_replay
+    from dabi_exp.report import run_table
+
+    results = evaluate_replay(episodes, cfg.source, cfg.eval, run_dir / "eval", method=str(cfg.method),
+                              seed=int(cfg.seed))
     print(run_table(run_dir))
     return results

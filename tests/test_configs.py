@@ -21,7 +21,8 @@ def make_cfg(overrides=(), name="config"):
 
 
 @pytest.mark.parametrize("method,cls", [("downsample", "Downsample"), ("forward", "Forward"),
-                                        ("dabi", "Dabi"), ("nearest", "Nearest")])
+                                        ("dabi", "Dabi"), ("nearest", "Nearest"),
+                                        ("replay", "BlindReplay")])
 def test_every_augment_choice_builds(method, cls):
     cfg = make_cfg([f"augment={method}"])
     assert type(build_augmenter(cfg.augment)).__name__ == cls
@@ -31,7 +32,8 @@ def test_every_augment_choice_builds(method, cls):
 def test_experiments_compose(experiment):
     cfg = make_cfg([f"experiment={experiment}"])
     assert cfg.trainer.max_steps > 0 and cfg.eval.trials >= 1
-    assert cfg.hydra.sweeper.params.augment == "downsample,forward,dabi"
+    # every sweep yields the blind-replay floor beside the methods
+    assert cfg.hydra.sweeper.params.augment == "downsample,forward,dabi,replay"
     assert cfg.data.chunk_size == cfg.model.chunk_size
 
 
@@ -47,6 +49,8 @@ def test_window_parameters_flow_into_the_augmenter():
     (["window.extra=middle"], "window.extra"),
     (["eval.objects=[foam_ball,teapot]"], "eval.objects: unknown object"),
     (["eval.trials=0"], "eval.trials"),
+    (["eval.placement_seed=-1"], "eval.placement_seed"),
+    (["eval.placement_range=0"], "eval.placement_range"),
     (["source.kind=video"], "source.kind"),
     (["model.chunk_size=0"], "model.chunk_size"),
     (["model.backbone.name=vgg"], "model.backbone.name"),
@@ -63,3 +67,18 @@ def test_unknown_method_is_a_hydra_error_listing_the_options():
 
     with pytest.raises(MissingConfigException, match="augment"):
         make_cfg(["augment=bogus"])
+
+
+def test_replay_choice_trains_nothing_and_methods_do():
+    assert build_augmenter(make_cfg(["augment=replay"]).augment).trains_policy is False
+    assert getattr(build_augmenter(make_cfg(["augment=dabi"]).augment), "trains_policy", True)
+
+
+def test_sim_fixed_is_the_scene_before_variation():
+    fixed, varied = make_cfg(["source=sim_fixed"]).source, make_cfg([]).source
+    assert fixed.scene.cabinet_jitter == 0 and fixed.scene.object_jitter == 0.01
+    assert dict(fixed.camera) == {"latency_s": 0.0, "jitter_s": 0.0, "drop_prob": 0.0}
+    assert fixed.operator.pause_prob == 0 and list(fixed.operator.speed_range) == [1.0, 1.0]
+    assert varied.scene.cabinet_jitter > 0 and varied.camera.latency_s > 0
+    # everything else is the same sim
+    assert fixed.control == varied.control and fixed.image == varied.image and fixed.kind == "sim"

@@ -45,16 +45,20 @@ def test_smoke_sweep_produces_table2_from_real_rollouts(tmp_path, cache_dir):
     rows = read_csv(sweep / "table2.csv")
     assert list(rows[0]) == ["method", "object", "trained", "open", "pick", "move", "place", "close",
                              "total", "trials"]
-    assert {r["method"] for r in rows} == {"downsample", "forward", "dabi"}
+    assert {r["method"] for r in rows} == {"downsample", "forward", "dabi", "replay"}
     assert {r["object"] for r in rows} == {"foam_ball", "bottle_cap"}
     jobs = sorted(p for p in sweep.iterdir() if (p / "eval" / "results.json").is_file())
-    assert len(jobs) == 3
+    assert len(jobs) == 4
+    placements = []
     for job in jobs:
-        for name in ("config_resolved.yaml", "checkpoints/last.ckpt", "metrics.csv"):
-            assert (job / name).is_file(), f"{job}/{name}"
         results = json.loads((job / "eval" / "results.json").read_text())
+        trained = results["method"] != "replay"  # the blind floor trains nothing
+        for name in ("config_resolved.yaml", "checkpoints/last.ckpt", "metrics.csv"):
+            assert (job / name).is_file() == (trained or name == "config_resolved.yaml"), f"{job}/{name}"
         trial = results["objects"][0]["trials"][0]
         assert trial["steps"] > 0 and trial["reason"]  # a real rollout ran
+        placements.append([t["placement"] for o in results["objects"] for t in o["trials"]])
+    assert all(p == placements[0] for p in placements)  # one evaluation set for every method
     # every job trained on the same demonstrations: exactly one recording in the cache
     assert len([p for p in (cache_dir / "recordings").iterdir() if p.is_dir()]) == 1
 

@@ -27,11 +27,16 @@ def rig():
     r.close()
 
 
-def test_short_demo_round_trips_through_loader(rig, tmp_path):
-    r = rig.run("pink_bouncy", 5, render=True, max_seconds=0.3)
+def test_short_demo_round_trips_through_loader(tmp_path):
+    ideal = Teleop(sim_cfg(**{"camera.latency_s": 0.0, "camera.jitter_s": 0.0}))
+    try:
+        r = ideal.run("pink_bouncy", 5, render=True, max_seconds=0.3)
+    finally:
+        ideal.close()
     assert r.robot_t[0] == 0 and len(r.robot_t) == 301
-    np.testing.assert_array_equal(r.frame_t, np.arange(31) / 100)
-    np.testing.assert_array_equal(r.robot_t[::10], r.frame_t)  # synchronised streams
+    for c in ("overhead", "gripper"):
+        np.testing.assert_array_equal(r.frame_t[c], np.arange(31) / 100)
+        np.testing.assert_array_equal(r.robot_t[::10], r.frame_t[c])  # ideal camera: synchronised streams
     write_dataset_info(tmp_path, robot_hz=1000, cameras={"overhead": 100, "gripper": 100})
     path = save_episode(to_episode(r, 0, 0), tmp_path / "episode_0000")
     ep = load_episode(path)
@@ -137,7 +142,7 @@ def test_env_replaying_a_demo_completes_the_task(rig):
     env = PutInDrawerEnv(sim_cfg())
     try:
         env.reset("table_tennis", 2)
-        for i in range(1, len(r.frame_t)):
+        for i in range(1, (len(r.robot_t) - 1) // 10 + 1):
             _, stages = env.step(r.leader[10 * i])
         assert all(stages.values()), stages
     finally:

@@ -6,9 +6,15 @@ objects: [foam_ball, red_bouncy, pink_bouncy, black_bouncy, table_tennis, bottle
 trials: 5
 # end a trial whose stages have not advanced for this many seconds; null = only the time limit
 stall_seconds: null
-# Evaluation seeds are base_seed + 1000 * seed + trial: disjoint from every demo seed (the sim's
-# demo seeds are 31-bit, below 2^31) and moved by the top-level `seed`.
+# The fixed evaluation set: trial t of every object gets seed base_seed + 1000 * placement_seed + t,
+# the same for every method and every training seed, disjoint from every demo seed (the sim's demo
+# seeds are 31-bit, below 2^31). The seed fixes the placement (object, cabinet) and the camera
+# timing draws. placement_seed: null = base_seed + 1000 * seed + t (before the fixed set).
 base_seed: 2147483648
+placement_seed: 0
+# Placement jitter ranges at evaluation, times the demos' (source.scene.*_jitter): > 1 puts some
+# trials outside the range the demos were drawn from (each trial records in_demo_range).
+placement_range: 1.2
 # Time limit of one rollout in seconds of sim time.
 max_seconds: 30
 # Temporal ensembling of overlapping action chunks (weights exp(-m * i), oldest first).

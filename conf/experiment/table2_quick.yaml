@@ -37,6 +37,6 @@ hydra:
     n_jobs: 3             # the three methods at once; each job gets cores / 3 torch threads (>= 1)
   sweeper:
     params:
-      augment: downsample,forward,dabi
+      augment: downsample,forward,dabi,replay  # replay: the blind floor (no training)
   sweep:
     dir: outputs/sweeps/table2_quick/${now:%Y-%m-%d_%H-%M-%S}

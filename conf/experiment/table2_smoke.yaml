@@ -38,6 +38,6 @@ eval:
 hydra:
   sweeper:
     params:
-      augment: downsample,forward,dabi
+      augment: downsample,forward,dabi,replay  # replay: the blind floor (no training)
   sweep:
     dir: outputs/sweeps/table2_smoke/${now:%Y-%m-%d_%H-%M-%S}

@@ -17,6 +17,13 @@ camera_hz: 100  # both cameras (Hz); must divide robot_hz (frames are synchronis
 image: {height: 96, width: 128}  # H x W per camera; the paper used 360 x 640
 image_format: png  # png | jpg frames on disk
 
+camera:
+  # Timing of a real rig, for both cameras (each draws its own jitter and drops); the rollout env
+  # applies the same timing to the policy's images (latest arrived frame, state at the query tick).
+  latency_s: 0.03  # s: a frame shows the scene this long before its timestamp (USB cameras: 20-100 ms)
+  jitter_s: 0.002  # s: +- uniform noise on each timestamp (host stamping); below half a period
+  drop_prob: 0.0  # chance that a frame is missing from the stream (index methods refuse drops)
+
 control:
   # Channels: joint1..joint4 (rad, N m) and the gripper (one finger's travel: m, N).
   # Position gains act on acceleration (1/s^2, 1/s); ~critically damped at ~35 rad/s per side.
@@ -63,6 +70,14 @@ operator:
   force_noise: [0.003, 0.003, 0.002, 0.0005, 0.01]  # N m / N, std of the hand's tremor (low-passed)
   tremor_cutoff: 5.0  # rad/s, low-pass of the tremor noise
   settle: 0.3  # s at rest at the start
+  # Person-like variation per demo (own random stream; neutral values give the demos recorded
+  # before these keys existed): overall speed, bowed transfer paths, short pauses, corrections.
+  speed_range: [0.8, 1.2]  # speed factor drawn per demo (segment durations divided by it)
+  path_noise: 0.008  # m, std of the sideways/upward bow of moves between far points
+  pause_prob: 0.15  # chance of a short pause before each segment
+  pause_s: [0.1, 0.4]  # s, length of a pause
+  correction_prob: 0.25  # chance a transfer move first misses its target and is corrected
+  correction_error: 0.006  # m, size of that miss
 
 stages:
   open_min: 0.06  # m of drawer travel counted as open
@@ -72,9 +87,14 @@ stages:
   rest_speed: 0.05  # m/s, a released object slower than this is resting
 
 scene:
-  cabinet_x: 0.215  # m, world x of the cabinet front (robot base at the origin)
+  cabinet_x: 0.215  # m, nominal world x of the cabinet front (robot base at the origin)
+  cabinet_y: 0.0  # m, nominal world y of the cabinet's centre line
+  # Placement variation per demo / rollout seed, so that the task needs the cameras: a demo
+  # replayed open loop rarely hooks the handle or finds the object elsewhere (source=sim_fixed
+  # is the scene before the cabinet moved: 0 / 0.01).
+  cabinet_jitter: 0.02  # m, +- uniform jitter of the cabinet in x and y
   object_xy: [0.135, 0.145]  # m, nominal object position on the table
-  object_jitter: 0.01  # m, +- uniform jitter in x and y per seed
+  object_jitter: 0.03  # m, +- uniform jitter in x and y per seed
   yaw_jitter: 3.1416  # rad, +- uniform yaw of the object (cylinders)
   table_friction: 0.8
   finger_friction: 1.6  # high: rubber finger pads

@@ -2,14 +2,22 @@
 
 They assume synchronised streams at fixed intervals, as the paper does (§IV-C): after the first
 frame, no timestamp is consulted, only sample counts. ``a0`` is the robot sample nearest the first
-frame, so a camera that starts a few ticks after the robot is still aligned.
+frame, so a camera that starts a few ticks after the robot is still aligned. Timestamp jitter
+below half a period changes nothing (counts are counts).
+
+Dropped frames: after a missing frame every later frame would be paired ``R`` samples too early,
+silently. So these methods refuse a stream with a gap of more than 1.5 median periods, with an
+error that points to ``augment=nearest`` (which anchors each frame on its own timestamp). We
+refuse rather than re-anchor on timestamps so that Methods 1-3 stay exactly the paper's methods.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from dabi_exp.augment.base import Augmenter
+from dabi_exp.augment.base import AugmentConfigError, Augmenter, median_period
+
+DROP_GAP = 1.5  # a frame gap longer than this many median periods is a dropped frame
 
 
 def nearest_index(robot_t: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -28,8 +36,22 @@ class IndexWindowAugmenter(Augmenter):
     def offsets(self, ratio: int) -> np.ndarray:
         raise NotImplementedError
 
+    def check_no_dropped_frames(self, frame_t: np.ndarray) -> None:
+        frame_t = np.asarray(frame_t, dtype=np.float64)
+        period = median_period(frame_t, "camera")
+        gaps = np.flatnonzero(np.diff(frame_t) > DROP_GAP * period)
+        if gaps.size:
+            i = int(gaps[0]) + 1
+            raise AugmentConfigError(
+                f"{type(self).__name__} pairs frames with robot samples by index, but the camera stream "
+                f"has {gaps.size} gap(s) of dropped frames (first before frame {i}: "
+                f"{(frame_t[i] - frame_t[i - 1]) / period:.1f} periods at t = {frame_t[i]:.4f} s); every later "
+                f"frame would be paired with the wrong robot sample. Use augment=nearest (timestamp "
+                f"matching), or record without drops (source.camera.drop_prob=0)")
+
     def plans(self, robot_t: np.ndarray, frame_t: np.ndarray) -> list[np.ndarray]:
         ratio = int(self.resolve_ratio(robot_t, frame_t))
+        self.check_no_dropped_frames(frame_t)
         n_robot = len(robot_t)
         a0 = int(nearest_index(robot_t, np.asarray(frame_t[:1]))[0])
         anchors = a0 + ratio * np.arange(len(frame_t), dtype=np.int64)

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from dabi_exp.augment import Augmenter, nearest_index
+from dabi_exp.augment import AugmentConfigError, Augmenter, nearest_index
 from dabi_exp.recording import STATE_DIM, Episode
 
 # Per-dimension std floor: a joint that never moves in the demos must not blow up normalisation.
@@ -69,7 +69,10 @@ class AugmentedDataset(Dataset):
 
     def _checked_plans(self, ep: Episode, frame_t: np.ndarray) -> np.ndarray:
         who = type(self.augmenter).__name__
-        plans = self.augmenter.plans(ep.robot_t, frame_t)
+        try:
+            plans = self.augmenter.plans(ep.robot_t, frame_t)
+        except AugmentConfigError as e:  # name the recording the method cannot pair
+            raise AugmentConfigError(f"episode {ep.name}: {e}") from None
         if not isinstance(plans, (list, tuple)) or not plans:
             raise ValueError(f"{who}.plans must return a non-empty list of index arrays")
         out = np.empty((len(plans), len(frame_t)), dtype=np.int64)

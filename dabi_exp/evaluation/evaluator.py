@@ -1,8 +1,9 @@
 """Evaluate a trained policy: every object x trial in the sim -> ``eval/results.json``.
 
-Trial seeds are ``eval.base_seed + 1000 * seed + trial``: disjoint from the demo seeds (all below
-``base_seed``), moved by the top-level training seed, and identical across methods so every
-method faces the same object poses.
+Trials come from the fixed evaluation set (``dabi_exp.evaluation.placements``): seeds
+``eval.base_seed + 1000 * eval.placement_seed + trial``, disjoint from the demo seeds and identical
+across methods and training seeds, so every run faces the same placements; each trial in
+results.json records its placement.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 from omegaconf import DictConfig
 from tqdm import tqdm
 
+from dabi_exp.evaluation.placements import check_placement_cfg, evaluation_set, trial_seed  # noqa: F401
 from dabi_exp.evaluation.rollout import run_trial
 from dabi_exp.evaluation.video import RolloutVideo
 from dabi_exp.objects import OBJECTS, check_object_names
@@ -31,10 +33,7 @@ def check_eval_cfg(eval_cfg: DictConfig) -> None:
         raise ValueError(f"eval.max_seconds must be positive, got {eval_cfg.max_seconds}")
     if not 0 <= float(eval_cfg.ensemble_m):
         raise ValueError(f"eval.ensemble_m must be >= 0, got {eval_cfg.ensemble_m}")
-
-
-def trial_seed(eval_cfg: DictConfig, seed: int, trial: int) -> int:
-    return int(eval_cfg.base_seed) + 1000 * int(seed) + int(trial)
+    check_placement_cfg(eval_cfg)
 
 
 def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig,
@@ -46,7 +45,7 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
     check_eval_cfg(eval_cfg)
     out_dir = Path(out_dir)
     policy = load_policy(checkpoint, device=str(eval_cfg.get("device", "cpu")))
-    env = PutInDrawerEnv(source_cfg)
+    env = PutInDrawerEnv(source_cfg, placement_range=float(eval_cfg.get("placement_range", 1.0)))
     camera_hz = float(source_cfg.camera_hz)
     max_steps = int(round(float(eval_cfg.max_seconds) * camera_hz))
     stall = eval_cfg.get("stall_seconds")
@@ -54,24 +53,27 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
     video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
     objects = list(eval_cfg.objects)
     trials = int(eval_cfg.trials)
-    results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint), "objects": []}
+    plan = evaluation_set(source_cfg, eval_cfg, seed)
+    results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint),
+               "placement_seed": eval_cfg.get("placement_seed"), "objects": []}
     latencies: list[float] = []
     t0 = time.perf_counter()
     try:
         bar = tqdm(total=len(objects) * trials, desc=f"evaluate {method}", unit="trial")
         for name in objects:
             entry = {"object": name, "trained": OBJECTS[name].trained, "trials": []}
-            for trial in range(trials):
+            for spec in (t for t in plan if t.object_name == name):
+                trial = spec.trial
                 ensembler = TemporalEnsembler(policy.chunk_size, m=float(eval_cfg.ensemble_m)) \
                     if eval_cfg.temporal_ensemble else None
                 video = RolloutVideo(out_dir / "videos" / f"{name}_trial{trial}.mp4", policy.camera_names,
                                      camera_hz) if trial in video_trials else None
-                outcome = run_trial(env, policy, ensembler, name, trial_seed(eval_cfg, seed, trial),
+                outcome = run_trial(env, policy, ensembler, name, spec.seed,
                                     max_steps, stall_steps, frame_sink=video)
                 if video is not None:
                     video.close()
                 latencies.extend(outcome.inference_ms)
-                entry["trials"].append(outcome.as_json())
+                entry["trials"].append({**outcome.as_json(), "trial": trial, "placement": spec.placement})
                 bar.set_postfix(object=name, reached=_reached(outcome.stages), refresh=False)
                 bar.update()
             results["objects"].append(entry)

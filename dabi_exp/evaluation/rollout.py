@@ -43,7 +43,9 @@ class TrialOutcome:
 
 
 def observation_images(obs, camera_names) -> np.ndarray:
-    """uint8 [n_cams, 3, H, W] in the policy's camera order."""
+    """uint8 [n_cams, 3, H, W] in the policy's camera order (a blind policy, no cameras: empty)."""
+    if not camera_names:
+        return np.zeros((0, 3, 0, 0), np.uint8)
     return np.stack([obs.images[n] for n in camera_names]).transpose(0, 3, 1, 2)
 
 

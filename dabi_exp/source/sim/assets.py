@@ -126,6 +126,7 @@ class CabinetGeometry:
     """Cabinet frame: origin at the front-bottom-centre of the shell, x into the cabinet."""
 
     front_x: float = 0.215  # world x of the shell's front face (drawer closed: panel just in front)
+    center_y: float = 0.0  # world y of the cabinet's centre line (the drawer and handle are centred on it)
     depth: float = 0.14
     width: float = 0.16
     height: float = 0.08
@@ -206,7 +207,7 @@ def create_cabinet(client: int, g: CabinetGeometry, drawer_mass: float, friction
     dcol, dvis = _compound(drawer, client)
     body = p.createMultiBody(
         baseMass=0, baseCollisionShapeIndex=scol, baseVisualShapeIndex=svis,
-        basePosition=[g.front_x, 0, 0],
+        basePosition=[g.front_x, g.center_y, 0],
         linkMasses=[drawer_mass], linkCollisionShapeIndices=[dcol], linkVisualShapeIndices=[dvis],
         linkPositions=[[0, 0, 0]], linkOrientations=[[0, 0, 0, 1]],
         linkInertialFramePositions=[[0.06, 0, 0.03]], linkInertialFrameOrientations=[[0, 0, 0, 1]],

@@ -61,3 +61,26 @@ def check_source_cfg(cfg) -> None:
         if len(vals) != 5 or any(float(v) <= 0 for v in vals):
             raise ValueError(f"source.operator.{key} must be 5 positive numbers, got {vals}")
     _positive(cfg["operator"], "time_scale", "source.operator")
+    for key in ("object_jitter", "cabinet_jitter", "yaw_jitter"):
+        v = cfg["scene"].get(key, 0.0)
+        try:
+            ok = float(v) >= 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(f"source.scene.{key} must be a number >= 0 (m or rad), got {v!r}")
+    op = cfg["operator"]
+    for key in ("speed_range", "pause_s"):
+        v = op.get(key)
+        if v is not None and (len(list(v)) != 2 or not 0 <= float(v[0]) <= float(v[1])
+                              or (key == "speed_range" and float(v[0]) <= 0)):
+            raise ValueError(f"source.operator.{key} must be [low, high] with 0 < low <= high, got {list(v)}")
+    for key in ("pause_prob", "correction_prob"):
+        if not 0 <= float(op.get(key, 0.0)) <= 1:
+            raise ValueError(f"source.operator.{key} must be a probability in [0, 1], got {op.get(key)}")
+    for key in ("path_noise", "correction_error"):
+        if float(op.get(key, 0.0)) < 0:
+            raise ValueError(f"source.operator.{key} must be >= 0 (m), got {op.get(key)}")
+    from .camera_timing import CameraTiming
+
+    CameraTiming.from_cfg(cfg.get("camera"), robot_hz, camera_hz)  # ValueError naming source.camera.<key>

@@ -7,36 +7,57 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .camera_timing import LiveCamera
 from .control import JointObserver, encoder, follower_ref
+from .placement import Placement, draw_placement, in_demo_range
 from .rig import SimRig
 from .scene import CAMERA_NAMES, channel_limits
 from .stages import empty_stages, update_stages
-from .teleop import home_channels, object_placement
+from .teleop import home_channels
 
 
 @dataclass
 class Observation:
-    images: dict[str, np.ndarray]  # name -> uint8[H, W, 3] RGB
-    state: np.ndarray  # float32[15] follower [angle x5, velocity x5, torque x5]
+    images: dict[str, np.ndarray]  # name -> uint8[H, W, 3] RGB (the latest frame that has arrived)
+    state: np.ndarray  # float32[15] follower [angle x5, velocity x5, torque x5] at the query tick
     t: float  # s since reset (robot clock)
+    image_t: dict[str, float] | None = None  # name -> timestamp of the frame in ``images``
 
 
 class PutInDrawerEnv(SimRig):
     """``reset(object_name, seed)`` then ``step(leader_ref)`` once per camera period.
 
-    Deterministic: the world is rebuilt on every reset, the object pose comes from ``seed`` only
-    (the same placement as a demo recorded with that seed), so equal seeds and equal references
-    give equal observations.
+    Deterministic: the world is rebuilt on every reset, the placement (object, cabinet) and the
+    camera timing draws come from ``seed`` only (with ``placement_range`` 1, the placement of a
+    demo recorded with that seed), so equal seeds and equal references give equal observations.
+
+    Cameras behave as in the recordings (``source.camera``): the observation holds the latest
+    frame whose timestamp has passed (it shows the scene ``latency_s`` before its timestamp), and
+    the follower state at the query tick. ``placement_range`` widens the placement jitter ranges
+    (evaluation puts some placements outside the demos' range); ``render=False`` gives no images
+    (blind replay).
     """
 
     camera_names: tuple[str, ...] = CAMERA_NAMES
 
-    def __init__(self, source_cfg):
+    def __init__(self, source_cfg, placement_range: float = 1.0, render: bool = True):
         super().__init__(source_cfg)
+        if not float(placement_range) > 0:
+            raise ValueError(f"eval.placement_range must be positive, got {placement_range}")
+        self.placement_range = float(placement_range)
+        self.render = bool(render)
         self.joint_limits = channel_limits()  # (lower[5], upper[5]) of the angle channels
         self.stages = empty_stages()
         self.object_name: str | None = None
+        self.placement: Placement | None = None
+        self._cams: dict[str, LiveCamera] = {}
         self._tick = 0
+
+    def placement_record(self) -> dict:
+        """This rollout's placement as evaluation records it per trial (world m, rad)."""
+        if self.placement is None:
+            raise RuntimeError("PutInDrawerEnv.placement_record called before reset")
+        return {**self.placement.as_meta(), "in_demo_range": in_demo_range(self.cfg.scene, self.placement)}
 
     # -- helpers -------------------------------------------------------------------------------
     def _sense(self) -> None:
@@ -50,19 +71,27 @@ class PutInDrawerEnv(SimRig):
         return np.concatenate([self._theta, o.omega, o.tau_res]).astype(np.float32)
 
     def _observation(self) -> Observation:
-        images = {c: self.scene.render(c) for c in CAMERA_NAMES}
-        return Observation(images, self._state(), self._tick / float(self.cfg.robot_hz))
+        k = self._tick
+        images = {c: cam.arrived(k) for c, cam in self._cams.items()}
+        image_t = {c: cam.latest_t for c, cam in self._cams.items()}
+        return Observation(images, self._state(), k / float(self.cfg.robot_hz), image_t)
+
+    def _camera_tick(self) -> None:
+        for cam in self._cams.values():
+            cam.tick(self._tick)
 
     # -- API -------------------------------------------------------------------------------------
     def reset(self, object_name: str, seed: int) -> Observation:
         from dabi_exp.objects import check_object_names
 
         check_object_names([object_name], "PutInDrawerEnv.reset")
-        xy, yaw = object_placement(self.cfg.scene, seed)
+        pl = draw_placement(self.cfg.scene, seed, self.placement_range)
         th0 = home_channels()
         sc = self.scene
-        sc.build(object_name, xy, yaw, th0)
-        self.object_name = object_name
+        sc.build(object_name, pl.object_xy, pl.object_yaw, th0, pl.cabinet_xy)
+        self.object_name, self.placement = object_name, pl
+        self._cams = {c: LiveCamera(self.camera_timing, seed, ci, (lambda c=c: sc.render(c)))
+                      for ci, c in enumerate(CAMERA_NAMES)} if self.render else {}
         q6, _ = sc.read()
         grav = sc.gravity(q6)
         self._obs = JointObserver(self.params, encoder(sc.to_channels(q6), self.params.encoder_counts))
@@ -70,6 +99,7 @@ class PutInDrawerEnv(SimRig):
         self._cmd = grav.copy()
         self._tick = 0
         self._sense()
+        self._camera_tick()
         self.stages = update_stages(empty_stages(), sc.snapshot(), self.thresholds)
         return self._observation()
 
@@ -93,6 +123,7 @@ class PutInDrawerEnv(SimRig):
             sc.step()
             self._tick += 1
             self._sense()
+            self._camera_tick()
         self.stages = update_stages(self.stages, sc.snapshot(), self.thresholds)
         return self._observation(), dict(self.stages)
 

@@ -29,7 +29,7 @@ def demo_seed(base_seed: int, object_index: int, demo_index: int, attempt: int) 
 
 
 def to_episode(result: DemoResult, attempt: int, demo_index: int) -> Episode:
-    cams = {c: CameraStream(result.frame_t, result.frames[c]) for c in CAMERA_NAMES}
+    cams = {c: CameraStream(result.frame_t[c], result.frames[c]) for c in CAMERA_NAMES}
     meta = {
         "object": result.object_name,
         "trained": OBJECTS[result.object_name].trained,

@@ -3,6 +3,7 @@ one pybullet scene with the controller parameters and stage thresholds of a sour
 
 from __future__ import annotations
 
+from .camera_timing import CameraTiming
 from .config import as_cfg, check_source_cfg
 from .control import ControlParams
 from .scene import Scene
@@ -18,6 +19,8 @@ class SimRig:
         self.ratio = int(round(float(source_cfg.robot_hz) / float(source_cfg.camera_hz)))  # ticks per frame
         self.params = ControlParams.from_cfg(source_cfg.control, source_cfg.robot_hz)
         self.thresholds = StageThresholds.from_cfg(source_cfg.stages)
+        self.camera_timing = CameraTiming.from_cfg(source_cfg.get("camera"), source_cfg.robot_hz,
+                                                   source_cfg.camera_hz)
         self.scene = Scene(source_cfg.scene, self.dt, (source_cfg.image.height, source_cfg.image.width))
 
     def close(self) -> None:

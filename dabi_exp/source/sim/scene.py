@@ -16,8 +16,8 @@ CAMERA_NAMES: tuple[str, ...] = ("overhead", "gripper")
 
 
 class Scene:
-    """One DIRECT pybullet client. ``build(object_name, object_xy, yaw)`` (re)creates the world
-    from scratch so that equal inputs give bit-identical physics."""
+    """One DIRECT pybullet client. ``build(object_name, object_xy, yaw, arm_q0, cabinet_xy)``
+    (re)creates the world from scratch so that equal inputs give bit-identical physics."""
 
     def __init__(self, scene_cfg, dt: float, image_hw: tuple[int, int]):
         self.cfg = scene_cfg
@@ -39,8 +39,13 @@ class Scene:
         self._view_o = p.computeViewMatrix(eye, target, [1, 0, 0])
 
     # -- world ----------------------------------------------------------------------------------
-    def build(self, object_name: str, object_xy, yaw: float, arm_q0: np.ndarray) -> None:
+    def build(self, object_name: str, object_xy, yaw: float, arm_q0: np.ndarray, cabinet_xy=None) -> None:
+        """``cabinet_xy``: world (x of the front face, y of the centre line); None = the config's
+        nominal ``scene.cabinet_x`` / ``scene.cabinet_y``."""
         c, cfg = self.client, self.cfg
+        if cabinet_xy is None:
+            cabinet_xy = (float(cfg.cabinet_x), float(cfg.get("cabinet_y", 0.0)))
+        self.geom = A.CabinetGeometry(front_x=float(cabinet_xy[0]), center_y=float(cabinet_xy[1]))
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=int(cfg.solver_iterations),
@@ -156,8 +161,8 @@ class Scene:
             finger_contacts=int(fingers),
             touching_table=self._touching(self.object, self.table),
             touching_drawer=self._touching(self.object, self.cabinet, link_b=0),
-            drawer_inner=(x0 + g.inner_x[0], x0 + g.inner_x[1], -g.inner_half_y, g.inner_half_y,
-                          g.floor_z, g.wall_top_z),
+            drawer_inner=(x0 + g.inner_x[0], x0 + g.inner_x[1], g.center_y - g.inner_half_y,
+                          g.center_y + g.inner_half_y, g.floor_z, g.wall_top_z),
             opening_x_max=g.front_x,
             table_z=0.0,
         )

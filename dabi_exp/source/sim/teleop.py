@@ -11,6 +11,7 @@ import numpy as np
 from . import kinematics as K
 from .control import JointObserver, LeaderModel, bilateral_refs, encoder
 from .operator import ScriptedOperator, ik_down
+from .placement import draw_placement, u64
 from .rig import SimRig
 from .scene import CAMERA_NAMES
 from .stages import empty_stages, update_stages
@@ -19,24 +20,14 @@ HOME_XYZ = (0.14, 0.0, 0.12)  # tool point at the start of every demo / rollout
 HOME_GRIP = -0.008
 
 
-def _u64(seed: int) -> int:
-    """Any int seed (negative too) as a SeedSequence-friendly non-negative int."""
-    return int(seed) & 0xFFFFFFFFFFFFFFFF
-
-
 def home_channels() -> np.ndarray:
     return np.append(ik_down(HOME_XYZ), HOME_GRIP)
 
 
 def object_placement(scene_cfg, seed: int) -> tuple[tuple[float, float], float]:
-    """Object (x, y) and yaw for ``seed``: nominal position + uniform jitter (its own stream, so
-    demos and evaluation rollouts with one seed put the object in the same place)."""
-    rng = np.random.default_rng([_u64(seed), 7])
-    j = float(scene_cfg.object_jitter)
-    x0, y0 = (float(v) for v in scene_cfg.object_xy)
-    dx, dy = rng.uniform(-j, j, 2)
-    yaw = float(rng.uniform(-1, 1) * float(scene_cfg.yaw_jitter))
-    return (x0 + float(dx), y0 + float(dy)), yaw
+    """Object (x, y) and yaw for ``seed`` (see :func:`placement.draw_placement`)."""
+    pl = draw_placement(scene_cfg, seed)
+    return pl.object_xy, pl.object_yaw
 
 
 @dataclass
@@ -44,7 +35,7 @@ class DemoResult:
     robot_t: np.ndarray
     leader: np.ndarray  # float32[T, 15]
     follower: np.ndarray  # float32[T, 15]
-    frame_t: np.ndarray
+    frame_t: dict[str, np.ndarray]  # name -> float64[F] timestamps (robot clock; per camera: jitter, drops)
     frames: dict[str, np.ndarray]  # name -> uint8[F, H, W, 3] (empty dict when not rendered)
     stages: dict[str, bool]
     seed: int
@@ -81,14 +72,16 @@ class Teleop(SimRig):
         """Record one demo. ``hand(t, θ_l, ω_l) -> torque[5]`` and ``start`` (5 channels) replace
         the scripted operator and the home pose (for tests); then ``max_seconds`` is required."""
         cfg, prm, sc, dt = self.cfg, self.params, self.scene, self.dt
-        rng = np.random.default_rng([_u64(seed), 11])
-        xy, yaw = object_placement(cfg.scene, seed)
+        rng = np.random.default_rng([u64(seed), 11])
+        placement = draw_placement(cfg.scene, seed)
         th0 = home_channels() if start is None else np.asarray(start, dtype=float)
-        sc.build(object_name, xy, yaw, th0)
+        sc.build(object_name, placement.object_xy, placement.object_yaw, th0, placement.cabinet_xy)
         lead_cfg = cfg.control.leader
         leader = LeaderModel(lead_cfg.inertia, lead_cfg.damping, K.LOWER, K.UPPER, th0, dt)
+        op = None
         if hand is None:
-            op = ScriptedOperator(cfg.operator, sc, rng, self.hand_inertia, dt, HOME_XYZ, HOME_GRIP)
+            op = ScriptedOperator(cfg.operator, sc, rng, self.hand_inertia, dt, HOME_XYZ, HOME_GRIP,
+                                  variation_rng=np.random.default_rng([u64(seed), 12]))
             hand, total = op.hand, op.duration
         else:
             if max_seconds is None:
@@ -106,8 +99,12 @@ class Teleop(SimRig):
         n = int(math.floor(duration / dt / self.ratio)) * self.ratio + 1  # ends on a frame tick
         L = np.empty((n, 15), np.float32)
         F = np.empty((n, 15), np.float32)
-        n_frames = (n - 1) // self.ratio + 1
-        frames = {c: np.empty((n_frames, sc.h, sc.w, 3), np.uint8) for c in CAMERA_NAMES} if render else {}
+        # Which frames each camera keeps, when they were stamped and which tick's scene they show.
+        schedules = {c: self.camera_timing.schedule(n, seed, ci) for ci, c in enumerate(CAMERA_NAMES)}
+        frames = {c: np.empty((len(schedules[c].t), sc.h, sc.w, 3), np.uint8) for c in CAMERA_NAMES} \
+            if render else {}
+        # frames due at each tick, per camera (content ticks are non-decreasing)
+        render_at = {c: _frames_by_tick(schedules[c].content_tick) for c in CAMERA_NAMES} if render else {}
         flags = empty_stages()
         lim = prm.torque_limit
         for k in range(n):
@@ -120,10 +117,11 @@ class Teleop(SimRig):
             obs_l.update(th_l, cmd_l, leader.b * obs_l.omega)  # modelled viscous friction
             L[k, :5], L[k, 5:10], L[k, 10:] = th_l, obs_l.omega, obs_l.tau_res
             F[k, :5], F[k, 5:10], F[k, 10:] = th_f, obs_f.omega, obs_f.tau_res
+            for c, due in render_at.items():
+                span = due.get(k)
+                if span is not None:
+                    frames[c][span[0]:span[1]] = sc.render(c)
             if k % self.ratio == 0:
-                if render:
-                    for c in CAMERA_NAMES:
-                        frames[c][k // self.ratio] = sc.render(c)
                 flags = update_stages(flags, sc.snapshot(), self.thresholds)
             ref_l, ref_f = bilateral_refs(prm, th_l, obs_l.omega, obs_l.tau_res,
                                           th_f, obs_f.omega, obs_f.tau_res)
@@ -134,9 +132,29 @@ class Teleop(SimRig):
             sc.step()
         flags = update_stages(flags, sc.snapshot(), self.thresholds)
         # t = tick / robot_hz and frame i at i / camera_hz: both correctly rounded quotients of the
-        # same real number, so robot_t[ratio * i] == frame_t[i] exactly (synchronised streams).
+        # same real number, so with an ideal camera robot_t[ratio * i] == frame_t[i] exactly.
         robot_t = np.arange(n, dtype=np.float64) / float(cfg.robot_hz)
-        frame_t = np.arange(n_frames, dtype=np.float64) / float(cfg.camera_hz)
+        frame_t = {c: schedules[c].t for c in CAMERA_NAMES}
+        timing = self.camera_timing
         info = {"tracking_error_rad": tracking_error(L, F), "force_ratio": force_ratio(L, F),
-                "object_xy": [float(v) for v in xy], "object_yaw": yaw, "duration_s": float(robot_t[-1])}
+                **placement.as_meta(), "duration_s": float(robot_t[-1]),
+                "camera_timing": {"latency_s": timing.latency_s, "jitter_s": timing.jitter_s,
+                                  "drop_prob": timing.drop_prob,
+                                  "dropped": {c: int(n_frames_due(n, self.ratio) - len(frame_t[c]))
+                                              for c in CAMERA_NAMES}}}
+        if op is not None:
+            info["operator_speed"] = round(float(op.speed), 4)
+            info["operator_pauses"] = sum(kind == "pause" for kind, *_ in op.segments)
+            info["operator_corrections"] = sum(kind == "correct" for kind, *_ in op.segments)
         return DemoResult(robot_t, L, F, frame_t, frames, flags, int(seed), object_name, info)
+
+
+def n_frames_due(n_ticks: int, ratio: int) -> int:
+    return (int(n_ticks) - 1) // int(ratio) + 1
+
+
+def _frames_by_tick(content_tick: np.ndarray) -> dict[int, tuple[int, int]]:
+    """tick -> [first, end) of the kept frames that show that tick's scene."""
+    ticks, first = np.unique(content_tick, return_index=True)
+    ends = np.append(first[1:], len(content_tick))
+    return {int(t): (int(a), int(b)) for t, a, b in zip(ticks, first, ends)}

@@ -1,0 +1,94 @@
+"""Blind replay: the training demos' leader streams played open loop on the evaluation set.
+
+At step ``s`` (one camera period) the env gets the demo's leader sample at tick ``R·(s+1)``, the
+reference a perfect copy of the operator would send; after the demo's end its last sample is held.
+No image and no state is used, so whatever this completes, a policy can complete without
+looking. Trial ``t`` of object ``o`` replays the ``t``-th demo of ``o`` (cycling), or, for an object
+without demos (the untrained ones), the ``t``-th demo of all (cycling). Results go to the same
+``results.json`` schema as a policy's, with the replayed episode named per trial.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig
+
+from dabi_exp.evaluation.placements import evaluation_set
+from dabi_exp.evaluation.rollout import run_trial
+from dabi_exp.objects import OBJECTS
+from dabi_exp.recording import Episode
+from dabi_exp.report.results import write_results
+
+log = logging.getLogger(__name__)
+
+
+class ReplayPolicy:
+    """A "policy" that ignores its inputs and returns the demo's next leader sample."""
+
+    camera_names: list[str] = []
+    chunk_size = 1
+
+    def __init__(self, episode: Episode, ratio: int):
+        self.name = episode.name if hasattr(episode, "name") else str(episode.meta.get("object"))
+        leader = np.asarray(episode.leader, dtype=np.float32)
+        ticks = np.minimum(ratio * np.arange(1, len(leader) // ratio + 2), len(leader) - 1)
+        self.actions = leader[ticks]
+        self.step = 0
+
+    def __call__(self, images, state) -> np.ndarray:
+        a = self.actions[min(self.step, len(self.actions) - 1)]
+        self.step += 1
+        return a[None]
+
+
+def demo_for_trial(episodes: list[Episode], object_name: str, trial: int) -> Episode:
+    own = [ep for ep in episodes if ep.meta.get("object") == object_name]
+    pool = own or list(episodes)
+    return pool[trial % len(pool)]
+
+
+def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: DictConfig,
+                    out_dir: str | Path, method: str, seed: int) -> dict:
+    """Replay ``episodes`` on the evaluation set and write ``out_dir/results.json``."""
+    from dabi_exp.evaluation.evaluator import check_eval_cfg
+    from dabi_exp.source.sim.env import PutInDrawerEnv
+
+    check_eval_cfg(eval_cfg)
+    if not episodes:
+        raise ValueError("blind replay: no demos to replay")
+    env = PutInDrawerEnv(source_cfg, placement_range=float(eval_cfg.get("placement_range", 1.0)),
+                         render=False)
+    camera_hz = float(source_cfg.camera_hz)
+    max_steps = int(round(float(eval_cfg.max_seconds) * camera_hz))
+    stall = eval_cfg.get("stall_seconds")
+    stall_steps = int(round(float(stall) * camera_hz)) if stall else None
+    results = {"method": method, "seed": int(seed), "baseline": "blind replay of the training demos",
+               "placement_seed": eval_cfg.get("placement_seed"), "objects": []}
+    t0 = time.perf_counter()
+    plan = evaluation_set(source_cfg, eval_cfg, seed)
+    try:
+        for name in eval_cfg.objects:
+            entry = {"object": name, "trained": OBJECTS[name].trained, "trials": []}
+            for spec in (t for t in plan if t.object_name == name):
+                demo = demo_for_trial(episodes, name, spec.trial)
+                policy = ReplayPolicy(demo, env.ratio)
+                # A demo replayed to its end needs no stall limit shorter than the demo itself.
+                outcome = run_trial(env, policy, None, name, spec.seed, max_steps,
+                                    None if stall_steps is None else max(stall_steps, len(policy.actions)))
+                entry["trials"].append({**outcome.as_json(), "trial": spec.trial, "placement": spec.placement,
+                                        "replayed": policy.name,
+                                        "replayed_object": str(demo.meta.get("object"))})
+            results["objects"].append(entry)
+    finally:
+        env.close()
+    wall = time.perf_counter() - t0
+    results["timing"] = {"wall_seconds": round(wall, 2)}
+    write_results(results, Path(out_dir) / "results.json")
+    n = sum(len(o["trials"]) for o in results["objects"])
+    full = sum(t["stages"]["close"] for o in results["objects"] for t in o["trials"])
+    log.info("Blind replay: %d/%d trials complete the task (%.1f s)", full, n, wall)
+    return results
