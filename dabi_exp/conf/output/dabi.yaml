@@ -1,0 +1,3 @@
+# A dabi recording (dataset.yaml + episode_NNNN/, the format every dabi-exp app reads).
+kind: dabi
+root: ???
