@@ -13,6 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from .config import BiActConfig
 from .lightning_module import BiActLightningModule
+from .loggers import build_loggers
 from .metrics_logger import MetricsCSVLogger
 
 LAST_CKPT = "last.ckpt"
@@ -89,6 +90,7 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
         trainer_kwargs.pop("progress_refresh_rate", None)
     logger = MetricsCSVLogger(run_dir / "metrics.csv", append=resume_from is not None,
                               resume_step=_checkpoint_step(resume_from) if resume_from else None)
+    logger = [logger, *build_loggers(cfg.get("logger"), run_dir)]  # metrics.csv first, then `logger:`
     trainer_cls = get_class(trainer_kwargs.pop("_target_", "lightning.pytorch.Trainer"))
     trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
     trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume_from) if resume_from else None)
