@@ -220,7 +220,7 @@ def test_evaluation_set_is_one_set_for_every_training_seed():
     assert sets[0] == sets[1] == sets[2]
     assert len(sets[0]) == len(ev.objects) * ev.trials
     seeds = {t.seed for t in sets[0]}
-    assert len(seeds) == ev.trials and min(seeds) >= 2**31  # above every (31-bit) demo seed
+    assert len(seeds) == len(sets[0]) and min(seeds) >= 2**31  # one per trial, above every demo seed
     inside = [t.placement["in_demo_range"] for t in sets[0]]
     assert any(inside) and not all(inside)  # some placements lie outside the demos' range
     other = evaluation_set(source, eval_cfg(placement_seed=1), 0)

@@ -6,10 +6,11 @@ objects: [foam_ball, red_bouncy, pink_bouncy, black_bouncy, table_tennis, bottle
 trials: 5
 # end a trial whose stages have not advanced for this many seconds; null = only the time limit
 stall_seconds: null
-# The fixed evaluation set: trial t of every object gets seed base_seed + 1000 * placement_seed + t,
-# the same for every method and every training seed, disjoint from every demo seed (the sim's demo
-# seeds are 31-bit, below 2^31). The seed fixes the placement (object, cabinet) and the camera
-# timing draws. placement_seed: null = base_seed + 1000 * seed + t (before the fixed set).
+# The fixed evaluation set: trial t of object o (Table I order) gets seed
+# base_seed + 1e6 * placement_seed + 1000 * o + t, the same for every method and every training
+# seed, disjoint from every demo seed (the sim's demo seeds are 31-bit, below 2^31). The seed fixes
+# the placement (object, cabinet) and the camera timing draws.
+# placement_seed: null = base_seed + 1000 * seed + t for every object (before the fixed set).
 base_seed: 2147483648
 placement_seed: 0
 # Placement jitter ranges at evaluation, times the demos' (source.scene.*_jitter): > 1 puts some
