@@ -3,7 +3,11 @@
 - :mod:`.results`: the ``eval/results.json`` schema (validate / make_cumulative / write / load);
 - :mod:`.paper`: the paper's Table II as data;
 - :mod:`.aggregate`: run / sweep dirs -> :class:`~.aggregate.Collection` (numbers, problems);
-- :mod:`.render`: table2.md / .csv / .tex / .png;
+- :mod:`.statistics`: two-level bootstrap, paired sign-flip test, Holm (the seed as unit);
+- :mod:`.seeds`: per-seed full-task success, summary.csv and comparisons.csv;
+- :mod:`.checkpoints`: the primary endpoint vs further checkpoints of a run (budget curve);
+- :mod:`.plots`: seeds.png and budget_curve.png;
+- :mod:`.render`: table2.md / .csv / .tex / .png and every file above;
 - :mod:`.callback`: the Hydra callback writing the sweep's tables (imports hydra; not re-exported).
 """
 

@@ -10,7 +10,10 @@ Numbers:
 - per method, trained / untrained / all means: the mean over objects of the pooled %, and per run
   the mean over that run's objects, giving mean ± std across runs;
 - per method, full-task successes (close) / trials over all objects with a 95% Wilson score
-  interval.
+  interval: a within-seed figure (it treats every trial of every seed as independent);
+- per method and pair of methods, the numbers with the seed as unit (:mod:`.seeds`):
+  :attr:`Collection.statistics`; the results of further checkpoints of each run (budget curve,
+  :mod:`.checkpoints`): :attr:`Collection.checkpoints`.
 """
 
 from __future__ import annotations
@@ -21,8 +24,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dabi_exp.objects import ALL_OBJECTS, OBJECTS
+from dabi_exp.report.checkpoints import CurvePoint, load_curve_points
 from dabi_exp.report.paper import PAPER_COLUMNS, PAPER_TABLE2, paper_row
 from dabi_exp.report.results import RESULTS_RELPATH, STAGES, load_results
+from dabi_exp.report.seeds import SeedStatistics, seed_statistics
 
 GROUPS: tuple[str, ...] = ("trained", "untrained", "all")
 Z_95 = 1.959963984540054  # two-sided 95% normal quantile
@@ -133,6 +138,8 @@ class Collection:
     cells: dict[tuple[str, str], Cell] = field(default_factory=dict)
     groups: dict[tuple[str, str], GroupMean] = field(default_factory=dict)
     summaries: dict[str, MethodSummary] = field(default_factory=dict)
+    statistics: SeedStatistics = field(default_factory=SeedStatistics)  # the seed as unit
+    checkpoints: list[CurvePoint] = field(default_factory=list)  # every checkpoint's results
 
     def objects(self, method: str, group: str = "all") -> list[str]:
         """Objects evaluated for ``method`` in table order: trained first, then untrained."""
@@ -317,7 +324,10 @@ def collect(dirs: Iterable) -> Collection:
                     )
         elif not jobs:
             problems.append(f"{d}: sweep dir has no job dirs yet")
-    return build_collection(runs, problems)
+    col = build_collection(runs, problems)
+    col.checkpoints, checkpoint_problems = load_curve_points(col.runs)
+    col.problems += checkpoint_problems
+    return col
 
 
 # --------------------------------------------------------------------------- numbers
@@ -344,7 +354,8 @@ def build_collection(runs: list[Run], problems: list[str] | None = None) -> Coll
         if key in seen_pairs:
             problems.append(
                 f"{run.job_dir}: method {run.method!r} seed {run.seed} also in "
-                f"{seen_pairs[key]}; both are tabled as separate replicates"
+                f"{seen_pairs[key]}; both are tabled as separate replicates (the seed "
+                "statistics pool their trials into that one seed)"
             )
         else:
             seen_pairs[key] = run.job_dir
@@ -441,4 +452,5 @@ def build_collection(runs: list[Run], problems: list[str] | None = None) -> Coll
             ci_high_pct=100.0 * hi,
             paper_total_pct=paper_total,
         )
+    col.statistics = seed_statistics({m: [r.data for r in runs if r.method == m] for m in methods})
     return col

@@ -10,6 +10,11 @@ Schema::
 
 Extra fields anywhere are kept (e.g. per-trial ``reason``, ``steps``, ``duration_s``). Stage flags
 are cumulative as in the paper's Table II: a stage counts only if every earlier stage did.
+
+Optional top-level fields read by the report (:mod:`dabi_exp.report.checkpoints`): ``steps``
+(optimizer steps the training run performed) and ``checkpoint_step`` (the optimizer step of the
+evaluated weights). ``eval/results.json`` is the primary endpoint; further checkpoints of the
+same run live in ``eval/<name>/results.json`` and feed only the budget curve.
 """
 
 from __future__ import annotations

@@ -1,0 +1,123 @@
+"""summary.csv / comparisons.csv and the seed-aware table2.md, from hand-made run dirs."""
+
+import csv
+import math
+
+import pytest
+from test_report_helpers import make_job, results
+
+from dabi_exp.report.aggregate import collect
+from dabi_exp.report.render import format_markdown, write_tables
+from dabi_exp.report.seeds import COMPARISON_COLUMNS, SUMMARY_COLUMNS
+from dabi_exp.table import main
+
+
+def run(root, method, seed, successes, trials=4, obj="foam_ball", **extra):
+    """A run dir whose results have ``successes`` full-task successes out of ``trials``."""
+    data = results(method, seed, {obj: [5] * successes + [2] * (trials - successes)})
+    data.update(extra)
+    return make_job(root, f"{method}_s{seed}", [f"augment={method}", f"seed={seed}"], data)
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        return reader.fieldnames, list(reader)
+
+
+def test_three_methods_six_seeds_each_ordered_give_the_hand_computed_p(tmp_path):
+    # every seed: dabi 4/4 > forward 2/4 > downsample 0/4 (plus a little seed-to-seed spread)
+    dirs = []
+    for seed in range(6):
+        dirs.append(run(tmp_path, "dabi", seed, 4 if seed % 2 else 3))
+        dirs.append(run(tmp_path, "forward", seed, 2))
+        dirs.append(run(tmp_path, "downsample", seed, 0 if seed % 3 else 1))
+    out = tmp_path / "out"
+    assert main([str(d) for d in dirs] + ["--out", str(out)]) == 0
+    for name in ("table2.md", "table2.csv", "table2.tex", "table2.png", "summary.csv",
+                 "comparisons.csv", "seeds.png"):
+        assert (out / name).is_file()
+
+    cols, rows = read_csv(out / "summary.csv")
+    assert tuple(cols) == SUMMARY_COLUMNS
+    by = {r["method"]: r for r in rows}
+    assert [r["method"] for r in rows] == ["downsample", "forward", "dabi"]  # table order
+    assert by["dabi"]["seeds"] == "6" and by["dabi"]["trials"] == "24"
+    assert float(by["dabi"]["total"]) == pytest.approx((3 * 75 + 3 * 100) / 6)
+    assert float(by["forward"]["total"]) == 50
+    assert float(by["downsample"]["total"]) == pytest.approx((2 * 25 + 4 * 0) / 6, abs=1e-4)  # 4 decimals
+    for r in rows:
+        assert float(r["ci_low"]) <= float(r["total"]) <= float(r["ci_high"])
+
+    cols, rows = read_csv(out / "comparisons.csv")
+    assert tuple(cols) == COMPARISON_COLUMNS
+    assert [(r["method_a"], r["method_b"]) for r in rows] == [
+        ("downsample", "forward"), ("downsample", "dabi"), ("forward", "dabi")]
+    for r in rows:
+        assert r["seeds"] == "6"
+        assert float(r["p_value"]) == pytest.approx(2 / 64)  # all 6 seeds favour one side
+        assert float(r["p_holm"]) == pytest.approx(0.09375)  # Holm over the 3 pairs
+    assert float(rows[2]["diff"]) == pytest.approx(50 - 87.5)
+    assert float(rows[2]["ci_low"]) <= float(rows[2]["diff"]) <= float(rows[2]["ci_high"]) < 0
+
+    md = (out / "table2.md").read_text()
+    assert "the training seed is the unit" in md
+    assert "| dabi | Method 3 | 0: 75, 1: 100, 2: 75, 3: 100, 4: 75, 5: 100 | 87.5 |" in md
+    assert "Pooled Wilson 95% CI, within-seed" in md and "95% Wilson CI" not in md
+    assert "| forward | dabi | 6 | -37.5 |" in md and "| 0.0312 | 0.0938 |" in md
+
+
+def test_seed_total_is_the_mean_over_seeds_not_the_pooled_rate(tmp_path):
+    a = run(tmp_path, "dabi", 0, 1, trials=2)  # 50 %
+    b = run(tmp_path, "dabi", 1, 0, trials=8)  # 0 %
+    col = collect([a, b])
+    ms = col.statistics.methods["dabi"]
+    assert ms.total == 25 and col.summaries["dabi"].total_pct == 10  # pooled: 1 / 10
+    assert [(c.seed, c.pct) for c in ms.counts] == [(0, 50), (1, 0)]
+
+
+def test_missing_seeds_one_seed_and_no_common_seed(tmp_path):
+    dirs = [run(tmp_path, "dabi", s, 4) for s in range(4)]
+    dirs += [run(tmp_path, "forward", s, 1) for s in (0, 1, 2)]  # no seed 3
+    dirs += [run(tmp_path, "downsample", 0, 2)]  # one seed
+    dirs += [run(tmp_path, "my_aug", 9, 0)]  # no seed in common with anyone
+    col = collect(dirs)
+    st = col.statistics
+    assert math.isnan(st.methods["downsample"].ci_low)  # one seed: no seed-aware interval
+    pairs = {(c.method_a, c.method_b): c for c in st.comparisons}
+    fd = pairs[("forward", "dabi")]
+    assert fd.seeds == [0, 1, 2] and fd.diff == -75  # only the seeds both have
+    assert fd.p_value == pytest.approx(2 / 8)
+    one = pairs[("downsample", "dabi")]
+    assert one.seeds == [0] and one.diff == -50 and one.p_value == 1.0 and math.isnan(one.ci_low)
+    none = pairs[("dabi", "my_aug")]
+    assert none.seeds == [] and math.isnan(none.diff) and math.isnan(none.p_value)
+    assert math.isnan(none.p_holm)
+    # the family for Holm is the 3 pairs with a p: downsample-forward, downsample-dabi, forward-dabi
+    assert fd.p_holm == pytest.approx(min(1.0, 3 * 0.25))
+
+    paths = write_tables(col, tmp_path / "out")
+    _, srows = read_csv(paths["summary"])
+    ds = next(r for r in srows if r["method"] == "downsample")
+    assert (ds["seeds"], ds["total"], ds["ci_low"], ds["ci_high"]) == ("1", "50", "", "")
+    _, crows = read_csv(paths["comparisons"])
+    r = next(r for r in crows if r["method_b"] == "my_aug" and r["method_a"] == "dabi")
+    assert r["seeds"] == "0" and r["diff"] == r["p_value"] == r["p_holm"] == ""
+    assert "| dabi | my_aug | 0 | — | — | — | — |" in format_markdown(col)
+
+
+def test_same_method_and_seed_twice_is_pooled_into_one_seed(tmp_path):
+    a = run(tmp_path / "a", "dabi", 0, 4)
+    b = run(tmp_path / "b", "dabi", 0, 0)
+    col = collect([a, b])
+    assert [(c.seed, c.successes, c.trials) for c in col.statistics.methods["dabi"].counts] == [
+        (0, 4, 8)]
+    assert any("pool their trials" in p for p in col.problems)
+
+
+def test_reproducible_numbers_independent_of_other_methods(tmp_path):
+    dirs = [run(tmp_path, "dabi", s, k) for s, k in enumerate([1, 3, 4, 2])]
+    alone = collect(dirs).statistics.methods["dabi"]
+    other = [run(tmp_path, "forward", s, 2) for s in range(4)]
+    together = collect(dirs + other).statistics.methods["dabi"]
+    assert (alone.ci_low, alone.ci_high) == (together.ci_low, together.ci_high)
