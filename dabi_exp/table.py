@@ -1,7 +1,9 @@
 """``python -m dabi_exp.table DIR [DIR ...] [--out OUT]``: Table II from run and sweep dirs.
 
 Aggregates every job found (a DIR may be a run dir, a sweep dir or a results.json), writes
-table2.md / .csv / .tex / .png into OUT (default: the single DIR given, else the current dir),
+table2.md / .csv / .tex / .png, summary.csv, comparisons.csv (statistics with the training seed as
+unit), seeds.png and, when runs were evaluated at several checkpoints, budget_curve.png / .csv
+into OUT (default: the single DIR given, else the current dir),
 prints the markdown table and the failed / missing jobs. Exit code 0 when at least one job was
 tabled, 2 when none was or a DIR does not exist.
 """
@@ -23,7 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m dabi_exp.table",
         description="Aggregate run / sweep dirs into the paper's Table II "
-        "(table2.md, table2.csv, table2.tex, table2.png).",
+        "(table2.md, table2.csv, table2.tex, table2.png), statistics over seeds (summary.csv, "
+        "comparisons.csv) and plots (seeds.png, budget_curve.png).",
     )
     p.add_argument("dirs", nargs="+", type=Path, metavar="DIR",
                    help="run dir (has eval/results.json), sweep dir (hydra.sweep.dir), "

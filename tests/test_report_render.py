@@ -9,17 +9,18 @@ CONTRACT_COLUMNS = ["method", "object", "trained", "open", "pick", "move", "plac
                     "total", "trials"]
 
 
-def test_write_tables_writes_the_four_files(tmp_path):
+def test_write_tables_writes_the_table_statistics_and_plot_files(tmp_path):
     col = collect([make_sweep(tmp_path)])
     out = tmp_path / "out"
     paths = write_tables(col, out)
-    assert set(paths) == {"md", "csv", "tex", "png"}
-    for key, name in [("md", "table2.md"), ("csv", "table2.csv"), ("tex", "table2.tex"),
-                      ("png", "table2.png")]:
+    names = {"md": "table2.md", "csv": "table2.csv", "tex": "table2.tex", "png": "table2.png",
+             "summary": "summary.csv", "comparisons": "comparisons.csv", "seeds_png": "seeds.png"}
+    assert set(paths) == set(names)  # one checkpoint per run: no budget curve
+    for key, name in names.items():
         assert paths[key] == out / name and paths[key].stat().st_size > 0
-    assert paths["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert sorted(p.name for p in out.iterdir()) == ["table2.csv", "table2.md", "table2.png",
-                                                     "table2.tex"]  # no tmp files left
+    for key in ("png", "seeds_png"):
+        assert paths[key].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in out.iterdir()) == sorted(names.values())  # no tmp files left
 
 
 def test_csv_contract(tmp_path):
@@ -58,12 +59,14 @@ def test_latex_escapes_and_looks_compilable(tmp_path):
     paths = write_tables(collect([make_sweep(tmp_path)]), tmp_path / "out")
     tex = paths["tex"].read_text()
     assert r"my\_aug" in tex and "my_aug" not in tex.replace(r"my\_aug", "")
-    assert tex.count(r"\begin{tabular}") == tex.count(r"\end{tabular}") == 2
+    # stage table, seed summary, comparisons
+    assert tex.count(r"\begin{tabular}") == tex.count(r"\end{tabular}") == 3
     assert r"$60 \pm 28.3$ (100)" in tex
-    assert "±" not in tex and "—" not in tex
+    assert "±" not in tex and "—" not in tex and tex.isascii()
     for line in tex.splitlines():
         if "&" in line and line.rstrip().endswith("\\\\") and "multicolumn" not in line:
-            assert line.count("&") - line.count(r"\&") in (9, 7)  # 10-col table, 8-col summary
+            # 10-col table, 9-col seed summary, 7-col comparisons
+            assert line.count("&") - line.count(r"\&") in (9, 8, 6)
 
 
 def test_empty_collection_still_renders(tmp_path):

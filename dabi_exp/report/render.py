@@ -8,12 +8,23 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from pathlib import Path
 
 from dabi_exp.objects import OBJECTS
 from dabi_exp.report.aggregate import Collection
+from dabi_exp.report.checkpoints import (
+    OPTIMIZER_STEPS,
+    budget_curves,
+    format_curve_csv,
+    has_budget_curve,
+    training_step,
+)
 from dabi_exp.report.paper import PAPER_METHOD_SHORT, PAPER_TABLE2, PAPER_TRIALS_PER_OBJECT
+from dabi_exp.report.plots import render_budget_curve, render_seed_plot
 from dabi_exp.report.results import STAGES, atomic_write_bytes, atomic_write_text
+from dabi_exp.report.seeds import MethodSeeds, format_comparisons_csv, format_summary_csv
+from dabi_exp.report.statistics import MAX_EXACT_SEEDS, N_BOOTSTRAP, N_PERMUTATIONS
 
 CSV_COLUMNS: tuple[str, ...] = (
     "method", "object", "trained", *STAGES, "total", "trials",
@@ -22,7 +33,9 @@ STAGE_TITLES: dict[str, str] = {s: s.capitalize() for s in STAGES}
 COLUMNS: tuple[str, ...] = (*STAGES, "total")  # table columns; total = close (cumulative stages)
 FILE_NAMES: dict[str, str] = {
     "md": "table2.md", "csv": "table2.csv", "tex": "table2.tex", "png": "table2.png",
+    "summary": "summary.csv", "comparisons": "comparisons.csv", "seeds_png": "seeds.png",
 }
+BUDGET_FILE_NAMES: dict[str, str] = {"budget_png": "budget_curve.png", "budget_csv": "budget_curve.csv"}
 GROUP_TITLES = {"trained": "Trained", "untrained": "Untrained", "all": "All"}
 DASH = "—"
 _PM_TEX = r" \pm "
@@ -71,6 +84,92 @@ def _caption_lines(col: Collection) -> list[str]:
     ]
 
 
+# --------------------------------------------------------------------------- seed-level numbers
+
+
+def _ci(lo: float, hi: float, sep: str = "–") -> str:
+    return DASH if math.isnan(lo) else f"{_num(lo)}{sep}{_num(hi)}"
+
+
+def _per_seed(ms: MethodSeeds) -> str:
+    return ", ".join(f"{c.seed}: {_num(c.pct)}" for c in ms.counts)
+
+
+def _p_text(p: float) -> str:
+    return DASH if math.isnan(p) else f"{p:.3g}"
+
+
+def _optimizer_steps(col: Collection, method: str) -> str:
+    """Optimizer steps the method's runs trained (results.json ``steps``), as a value or range."""
+    values = []
+    for run in col.runs:
+        if run.method == method:
+            try:
+                v = training_step(run.data, OPTIMIZER_STEPS, run.path)
+            except ValueError:  # already named under the problems
+                v = None
+            if v is not None:
+                values.append(v)
+    if not values:
+        return DASH
+    lo, hi = min(values), max(values)
+    return str(lo) if lo == hi else f"{lo}–{hi}"
+
+
+SEED_SUMMARY_NOTE = (
+    "The training seed is the unit: Total = mean over seeds of each seed's full-task success; "
+    "95% CI over seeds = two-level bootstrap (seeds, then trials within each seed; "
+    f"{N_BOOTSTRAP} resamples, seeded), {DASH} with one seed. With few seeds (under about 5) the "
+    "bootstrap interval is too narrow: read it with the per-seed totals. The pooled Wilson "
+    "interval treats every trial of every seed as independent, so it is a within-seed figure "
+    "that ignores the seed-to-seed spread. Steps = optimizer steps trained (results.json). "
+    "Numbers as in summary.csv."
+)
+COMPARISONS_NOTE = (
+    "Diff = mean over the seeds both methods have of (A - B) full-task success, in points; 95% "
+    "CI from the paired two-level bootstrap; p = two-sided paired sign-flip permutation test over "
+    f"seeds (all 2^n sign patterns up to {MAX_EXACT_SEEDS} seeds, {N_PERMUTATIONS} sampled "
+    "beyond), so with n seeds no p can be below 2/2^n (0.5 with 2 seeds, 0.03125 with 6); "
+    "p (Holm) = Holm-adjusted over every pair listed. Numbers as in comparisons.csv."
+)
+
+
+def _seed_summary_markdown(col: Collection) -> list[str]:
+    out = ["", "### Full-task success per method (the training seed is the unit)", "",
+           SEED_SUMMARY_NOTE, ""]
+    out.append(
+        "| Method | Paper | Per-seed total [%] (seed: total) | Total [%] | 95% CI over seeds [%] "
+        "| Seeds | Trials | Steps | Pooled Wilson 95% CI, within-seed [%] | Paper total [%] |"
+    )
+    out.append("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for method in col.methods:
+        s, ms = col.summaries[method], col.statistics.methods[method]
+        out.append(
+            f"| {method} | {PAPER_METHOD_SHORT.get(method, DASH)} | {_per_seed(ms)} | "
+            f"{_num(ms.total)} | {_ci(ms.ci_low, ms.ci_high)} | {len(ms.counts)} | {s.trials} | "
+            f"{_optimizer_steps(col, method)} | {_ci(s.ci_low_pct, s.ci_high_pct)} | "
+            f"{DASH if s.paper_total_pct is None else _num(s.paper_total_pct)} |"
+        )
+    return out
+
+
+def _comparisons_markdown(col: Collection) -> list[str]:
+    comparisons = col.statistics.comparisons
+    if not comparisons:
+        return []
+    out = ["", "### Paired comparisons over seeds", "", COMPARISONS_NOTE, ""]
+    out.append("| A | B | Seeds | Diff A − B [points] | 95% CI [points] | p | p (Holm) |")
+    out.append("|---|---|---:|---:|---:|---:|---:|")
+    for c in comparisons:
+        p = _p_text(c.p_value) + ("" if c.exact or math.isnan(c.p_value) else " (sampled)")
+        out.append(
+            f"| {c.method_a} | {c.method_b} | {len(c.seeds)} | "
+            f"{DASH if math.isnan(c.diff) else _num(c.diff)} | {_ci(c.ci_low, c.ci_high, ' to ')} | "
+            f"{p} | {_p_text(c.p_holm)} |"
+        )
+    return out
+
+
 # --------------------------------------------------------------------------- markdown
 
 
@@ -114,20 +213,8 @@ def format_markdown(collection: Collection, title: str = "Table II — Put-in-Dr
                 cells = [f"{_ours(g.mean, g.std, k, ' ± ')} ({_paper(g.paper, k)})" for k in COLUMNS]
                 out.append("| " + " | ".join(["", "*Mean*" if first_mean else "", f"*{GROUP_TITLES[group]}*",
                                               *cells, str(g.trials)]) + " |")
-        out += ["", "### Full-task success per method (all objects, all trials pooled)", ""]
-        out.append(
-            "| Method | Paper | Seeds | Trials | Successes | Total [%] | 95% Wilson CI [%] "
-            "| Paper total [%] |"
-        )
-        out.append("|---|---|---|---:|---:|---:|---:|---:|")
-        for method in col.methods:
-            s = col.summaries[method]
-            out.append(
-                f"| {method} | {PAPER_METHOD_SHORT.get(method, DASH)} | "
-                f"{', '.join(map(str, s.seeds))} | {s.trials} | {s.successes} | "
-                f"{_num(s.total_pct)} | {_num(s.ci_low_pct)}–{_num(s.ci_high_pct)} | "
-                f"{DASH if s.paper_total_pct is None else _num(s.paper_total_pct)} |"
-            )
+        out += _seed_summary_markdown(col)
+        out += _comparisons_markdown(col)
     out += ["", "### Failed or missing jobs", ""]
     if col.problems:
         out += [f"- {p}" for p in col.problems]
@@ -220,26 +307,48 @@ def format_latex(collection: Collection) -> str:
     out += [r"  \end{tabular}", "", r"  \vspace{1ex}", ""]
     if not col.empty:
         out += [
-            r"  \begin{tabular}{l|l|l|r|r|r|r|r}",
+            r"  \begin{tabular}{l|l|l|r|r|r|r|r|r}",
             r"    \hline",
             (
-                r"    Method & Paper & Seeds & Trials & Successes & Total [\%] & 95\% Wilson CI [\%]"
-                r" & Paper total [\%] \\ \hline \hline"
+                r"    Method & Paper & Per-seed total [\%] & Total [\%] & 95\% CI over seeds [\%]"
+                r" & Seeds & Trials & Pooled Wilson, within-seed [\%] & Paper total [\%]"
+                r" \\ \hline \hline"
             ),
         ]
         for method in col.methods:
-            s = col.summaries[method]
+            s, ms = col.summaries[method], col.statistics.methods[method]
             out.append(
                 "    "
                 + " & ".join([
                     tex_escape(method), tex_escape(PAPER_METHOD_SHORT.get(method, DASH)),
-                    ", ".join(map(str, s.seeds)), str(s.trials), str(s.successes),
-                    _num(s.total_pct), f"{_num(s.ci_low_pct)}--{_num(s.ci_high_pct)}",
+                    tex_escape(_per_seed(ms)), _num(ms.total),
+                    tex_escape(_ci(ms.ci_low, ms.ci_high)), str(len(ms.counts)), str(s.trials),
+                    tex_escape(_ci(s.ci_low_pct, s.ci_high_pct)),
                     tex_escape(DASH if s.paper_total_pct is None else _num(s.paper_total_pct)),
                 ])
                 + r" \\"
             )
-        out += [r"    \hline", r"  \end{tabular}"]
+        out += [r"    \hline", r"  \end{tabular}", "",
+                r"  \raggedright\footnotesize " + tex_escape(SEED_SUMMARY_NOTE), ""]
+        if col.statistics.comparisons:
+            out += [
+                r"  \vspace{1ex}",
+                r"  \begin{tabular}{l|l|r|r|r|r|r}",
+                r"    \hline",
+                (r"    A & B & Seeds & Diff A$-$B [points] & 95\% CI [points] & $p$ & $p$ (Holm)"
+                 r" \\ \hline \hline"),
+            ]
+            for c in col.statistics.comparisons:
+                out.append("    " + " & ".join([
+                    tex_escape(c.method_a), tex_escape(c.method_b), str(len(c.seeds)),
+                    tex_escape(DASH if math.isnan(c.diff) else _num(c.diff)),
+                    tex_escape(_ci(c.ci_low, c.ci_high, " to ")),
+                    tex_escape(_p_text(c.p_value) + ("" if c.exact or math.isnan(c.p_value)
+                                                     else " (sampled)")),
+                    tex_escape(_p_text(c.p_holm)),
+                ]) + r" \\")
+            out += [r"    \hline", r"  \end{tabular}", "",
+                    r"  \footnotesize " + tex_escape(COMPARISONS_NOTE)]
     if col.problems:
         out += ["", r"  \vspace{1ex}", r"  \raggedright\footnotesize Failed or missing jobs:",
                 r"  \begin{itemize}"]
@@ -281,10 +390,10 @@ def render_png(collection: Collection) -> bytes:
         labels = [OBJECTS[o].label for o in objs]
         ours = [[col.cells[(method, o)].mean[s] for s in STAGES] for o in objs]
         stds = [[col.cells[(method, o)].std[s] for s in STAGES] for o in objs]
-        s = col.summaries[method]
+        s, ms = col.summaries[method], col.statistics.methods[method]
         title = (
-            f"{_method_title(method)} — ours\n{len(s.seeds)} seed(s), {s.trials} trials, "
-            f"total {_num(s.total_pct)}% [{_num(s.ci_low_pct)}–{_num(s.ci_high_pct)}]"
+            f"{_method_title(method)} — ours\n{len(ms.counts)} seed(s), {s.trials} trials, "
+            f"total {_num(ms.total)}% [{_ci(ms.ci_low, ms.ci_high)} over seeds]"
         )
         panels = [(axes[0][j], ours, stds, title)]
         if with_paper:
@@ -331,21 +440,37 @@ def render_png(collection: Collection) -> bytes:
 
 
 def write_tables(collection: Collection, out_dir) -> dict[str, Path]:
-    """Write table2.md, table2.csv, table2.tex and table2.png into ``out_dir`` (created if needed),
-    each atomically. Returns ``{"md": path, "csv": path, "tex": path, "png": path}``."""
+    """Write table2.md, table2.csv, table2.tex, table2.png, summary.csv, comparisons.csv and
+    seeds.png into ``out_dir`` (created if needed), and budget_curve.png / budget_curve.csv when
+    some method has results at 2+ checkpoint steps; each atomically. Returns ``{key: path}`` (keys
+    md, csv, tex, png, summary, comparisons, seeds_png[, budget_png, budget_csv])."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {k: out_dir / name for k, name in FILE_NAMES.items()}
-    atomic_write_text(paths["md"], format_markdown(collection))
-    atomic_write_text(paths["csv"], format_csv(collection))
-    atomic_write_text(paths["tex"], format_latex(collection))
-    atomic_write_bytes(paths["png"], render_png(collection))
+    col = collection
+    atomic_write_text(paths["md"], format_markdown(col))
+    atomic_write_text(paths["csv"], format_csv(col))
+    atomic_write_text(paths["tex"], format_latex(col))
+    atomic_write_bytes(paths["png"], render_png(col))
+    atomic_write_text(paths["summary"], format_summary_csv(col.statistics))
+    atomic_write_text(paths["comparisons"], format_comparisons_csv(col.statistics))
+    atomic_write_bytes(paths["seeds_png"], render_seed_plot(
+        col.statistics.methods,
+        {m: col.summaries[m].paper_total_pct for m in col.methods},
+    ))
+    if has_budget_curve(col.checkpoints):
+        curves = budget_curves(col.checkpoints, col.methods)
+        paths["budget_png"] = out_dir / BUDGET_FILE_NAMES["budget_png"]
+        paths["budget_csv"] = out_dir / BUDGET_FILE_NAMES["budget_csv"]
+        atomic_write_bytes(paths["budget_png"], render_budget_curve(curves))
+        atomic_write_text(paths["budget_csv"], format_curve_csv(curves))
     return paths
 
 
 def run_table(run_dir, write_files: bool = True) -> str:
     """Table II of one run dir as markdown (for the train app to print); with ``write_files`` the
-    four table2.* files are also written into the run dir. Never raises for bad results: they are
+    table2.* files (and summary / comparisons / plots, see :func:`write_tables`) are also written
+    into the run dir. Never raises for bad results: they are
     listed under "Failed or missing jobs" in the returned text."""
     from dabi_exp.report.aggregate import collect
 
