@@ -27,6 +27,10 @@ def evaluate(cfg: DictConfig) -> dict:
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
     from dabi_exp.report import run_table
 
+    from dabi_exp.config_values import check_seed, check_threads
+
+    check_seed(cfg.get("seed", 0))
+    check_threads(cfg.get("threads", "auto"))
     checkpoint = Path(str(cfg.checkpoint)).expanduser()
     if not checkpoint.is_file():
         raise ValueError(f"checkpoint={checkpoint}: no such file")

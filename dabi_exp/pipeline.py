@@ -9,34 +9,29 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from hydra.errors import InstantiationException
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from dabi_exp.augment import Augmenter
 from dabi_exp.recording import load_dataset
 from dabi_exp.atomic_io import atomic_write_text
 from dabi_exp.source import prepare_recordings, source_kind
+from dabi_exp.targets import instantiate_checked
 
 log = logging.getLogger(__name__)
 
 
 def build_augmenter(augment_cfg: DictConfig) -> Augmenter:
-    """Instantiate ``augment`` (window parameters already interpolated) and check its type."""
-    if "_target_" not in augment_cfg:
-        raise ValueError("augment: the config has no _target_ (a conf/augment/<name>.yaml must name "
-                         "the augmenter class)")
-    try:
-        augmenter = instantiate(augment_cfg)
-    except InstantiationException as e:
-        # surface the augmenter's own message (e.g. "window.copies must be >= 1") without
-        # Hydra's wrapping; anything else (an import error of a user's class) is re-raised as is
-        if isinstance(e.__cause__, ValueError):
-            raise ValueError(f"augment ({augment_cfg._target_}): {e.__cause__}") from None
-        raise ValueError(f"augment: could not build {augment_cfg._target_}: {e}") from None
-    if not callable(getattr(augmenter, "plans", None)):
-        raise ValueError(f"augment: {augment_cfg._target_} has no plans(robot_t, frame_t) method")
-    return augmenter
+    """Build ``augment`` (window parameters already interpolated) once its class is known to be
+    an :class:`Augmenter`: a config is code, so nothing else named by ``_target_`` is ever called."""
+    return instantiate_checked(augment_cfg, Augmenter, "augment")
+
+
+def check_sim_window(augmenter: Augmenter, source_cfg: DictConfig) -> None:
+    """The sim's rates are known up front: check the built-in methods' window against them."""
+    from dabi_exp.augment import IndexWindowAugmenter, Nearest
+
+    if isinstance(augmenter, (IndexWindowAugmenter, Nearest)):
+        augmenter.check_ratio(float(source_cfg.robot_hz) / float(source_cfg.camera_hz))
 
 
 def check_config(cfg: DictConfig) -> Augmenter:
@@ -44,8 +39,14 @@ def check_config(cfg: DictConfig) -> Augmenter:
     from dabi_exp.policy.config import BiActConfig
     from dabi_exp.policy.training import validate_trainer_cfg
 
+    from dabi_exp.config_values import check_seed, check_threads
+
+    check_seed(cfg.get("seed", 0))
+    check_threads(cfg.get("threads", "auto"))
     kind = source_kind(cfg.source)
     augmenter = build_augmenter(cfg.augment)
+    if kind == "sim" and cfg.augment.get("ratio", "auto") == "auto":
+        check_sim_window(augmenter, cfg.source)
     BiActConfig.from_cfg(cfg.model)  # ValueError naming model.<key>
     validate_trainer_cfg(cfg.trainer)  # ValueError naming trainer.<key>
     if cfg.eval.enabled and kind == "sim":

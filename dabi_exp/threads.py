@@ -7,9 +7,9 @@ import os
 
 def job_threads(requested, parallel_jobs: int | None) -> int:
     """``requested`` threads, or with ``auto`` the cores divided among ``parallel_jobs`` jobs."""
-    if requested not in (None, "auto"):
-        if int(requested) < 1:
-            raise ValueError(f"threads must be 'auto' or >= 1, got {requested}")
+    from dabi_exp.config_values import check_threads
+
+    if check_threads(requested) not in (None, "auto"):
         return int(requested)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     jobs = parallel_jobs if parallel_jobs and parallel_jobs > 0 else 1

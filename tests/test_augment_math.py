@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from dabi_exp.augment import AugmentConfigError, Dabi, Downsample, Forward, Nearest
@@ -98,6 +98,20 @@ def test_bad_window_parameters_fail_at_construction(kwargs, match):
         Dabi(**kwargs)
 
 
+@pytest.mark.parametrize("method", [Forward, Dabi, Nearest])
+@pytest.mark.parametrize("copies,stride", [(10, 100), ("auto", 2), (5, 3), (11, 1)])
+def test_window_wider_than_a_camera_period_is_refused(method, copies, stride):
+    robot_t, frame_t = streams(10)
+    with pytest.raises(AugmentConfigError, match=r"window.stride=\d+ with window.copies=.*one camera period"):
+        method(copies=copies, stride=stride).plans(robot_t, frame_t)
+
+
+def test_window_too_wide_for_an_explicit_ratio_fails_at_construction():
+    with pytest.raises(AugmentConfigError, match="window.stride <= 2"):
+        Dabi(ratio=10, copies=5, stride=3)
+    Dabi(ratio=10, copies=5, stride=2)  # 9 samples: fits
+
+
 def test_non_integer_measured_ratio_points_to_nearest():
     robot_t = np.arange(1000) / 1000.0
     frame_t = np.arange(30) * 0.0265  # 26.5 samples per frame
@@ -112,6 +126,7 @@ def test_non_integer_measured_ratio_points_to_nearest():
        stride=st.integers(1, 3), extra=st.sampled_from(["after", "before"]),
        method=st.sampled_from([Downsample, Forward, Dabi, Nearest]))
 def test_plans_in_range_and_monotone(ratio, frames, copies, stride, extra, method):
+    assume(method is Downsample or stride * (copies - 1) < ratio)  # wider windows are refused
     robot_t, frame_t = streams(ratio, frames)
     kwargs = {} if method is Downsample else {"copies": copies, "stride": stride, "extra": extra}
     plans = method(**kwargs).plans(robot_t, frame_t)

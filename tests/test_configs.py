@@ -52,8 +52,19 @@ def test_window_parameters_flow_into_the_augmenter():
     (["model.backbone.name=vgg"], "model.backbone.name"),
     (["model.backbone.name=resnet18", "model.backbone.weights=/no/such/resnet18.pth"], "model.backbone.weights"),
     (["+trainer.callbacks=[]"], "trainer.callbacks"),
+    (["trainer.val_check_interval=0"], r"trainer.val_check_interval must be an integer >= 1, got 0"),
+    (["trainer.val_check_interval=1.5"], r"trainer.val_check_interval must be a number in \(0.0, 1.0\]"),
+    (["+trainer.max_step=10"], r"unknown trainer config key\(s\): trainer.max_step \(did you mean trainer.max_steps\?\)"),
+    (["trainer.log_every_n_steps=0"], "trainer.log_every_n_steps"),
+    (["trainer._target_=builtins.dict"], "trainer._target_='builtins.dict' is a class builtins.dict, not a subclass"),
+    (["seed=abc"], "seed must be an integer in .*got 'abc'"),
+    (["seed=-1"], "seed must be an integer in"),
+    (["threads=abc"], "threads must be an integer >= 1 or 'auto', got 'abc'"),
+    (["threads=0"], "threads must be"),
+    (["window.stride=100"], r"window.stride=100 with window.copies=auto .* one camera period"),
+    (["augment=forward", "window.copies=5", "window.stride=3"], r"window.stride <= 2"),
 ])
-def test_bad_config_fails_before_any_work(overrides, match):
+def test_bad_config_fails_before_any_work(overrides, match):  # each message names the key
     with pytest.raises(ValueError, match=match):
         check_config(make_cfg(overrides))
 

@@ -78,6 +78,35 @@ def test_sim_exception_is_recorded():
     out = run_trial(ScriptedEnv(boom=6), ConstantPolicy(), None, "glue_jar", 0, max_steps=50)
     assert out.reason == "error: RuntimeError: physics exploded"
     assert out.stages["pick"] and not out.stages["move"]
+    assert out.as_json()["error"] == "RuntimeError: physics exploded"
+
+
+def test_a_policy_error_fails_the_run_not_the_trial():
+    class WrongShapePolicy(ConstantPolicy):
+        def __call__(self, images, state):
+            raise ValueError("images shape (2, 3, 4, 6) != expected (2, 3, 48, 64)")
+
+    with pytest.raises(ValueError, match="images shape"):
+        run_trial(ScriptedEnv(), WrongShapePolicy(), None, "foam_ball", 0, max_steps=5)
+
+
+def test_a_reset_error_fails_the_run():
+    class NoReset(ScriptedEnv):
+        def reset(self, object_name, seed):
+            raise KeyError(object_name)
+
+    with pytest.raises(KeyError):
+        run_trial(NoReset(), ConstantPolicy(), None, "teapot", 0, max_steps=5)
+
+
+def test_an_ensembler_error_fails_the_run():
+    with pytest.raises(ValueError, match="chunk must be"):
+        run_trial(ScriptedEnv(), ConstantPolicy(), TemporalEnsembler(5), "foam_ball", 0, max_steps=5)
+
+
+def test_a_clean_trial_has_no_error_field():
+    out = run_trial(ScriptedEnv(), ConstantPolicy(), None, "foam_ball", 0, max_steps=3)
+    assert out.error is None and "error" not in out.as_json()
 
 
 def test_stall_ends_a_stuck_trial():

@@ -71,6 +71,8 @@ class Augmenter(ABC):
         self.extra = extra
         if self.ratio is not None and self.needs_integer_ratio:
             self._integer_ratio(self.ratio, "window.ratio")
+        if self.ratio is not None and self.copies is not None:
+            self.check_window_span(self.stride * (self.copies - 1), self.ratio)
 
     # -- helpers shared by the built-in methods ---------------------------------------------
     def _integer_ratio(self, ratio: float, source: str) -> int:
@@ -100,6 +102,30 @@ class Augmenter(ABC):
         n = copies - 1
         lo, hi = (n // 2, n - n // 2) if self.extra == "after" else (n - n // 2, n // 2)
         return self.stride * np.arange(-lo, hi + 1, dtype=np.int64)
+
+    def check_window_span(self, span: int, ratio: float) -> None:
+        """The copies' offsets must lie within one camera period (``span < ratio`` samples): a
+        wider window pairs a frame with robot samples of a neighbouring frame, silently."""
+        if span >= ratio:
+            copies = self.copies if self.copies is not None else "auto"
+            fit = max(1, int((math.ceil(ratio) - 1) // max(1, (span // self.stride))))
+            raise AugmentConfigError(
+                f"window.stride={self.stride} with window.copies={copies} spreads the copies over "
+                f"{span + 1} robot samples, more than one camera period ({ratio:g} samples); use "
+                f"window.stride <= {fit} or fewer window.copies")
+
+    def check_ratio(self, ratio: float) -> None:
+        """Check the window against a ratio known before any data is read (e.g. the sim's
+        ``robot_hz / camera_hz``), so a bad ``window.*`` fails when the app starts."""
+        if self.needs_integer_ratio:
+            ratio = self._integer_ratio(ratio, "the configured robot/camera rates")
+        self.check_window_span(self.stride * (self.n_copies(ratio) - 1), ratio)
+
+    def window_offsets(self, offsets: np.ndarray, ratio: float) -> np.ndarray:
+        """``offsets`` after :meth:`check_window_span`."""
+        offsets = np.asarray(offsets, dtype=np.int64)
+        self.check_window_span(int(offsets.max() - offsets.min()) if len(offsets) else 0, ratio)
+        return offsets
 
     @abstractmethod
     def plans(self, robot_t: np.ndarray, frame_t: np.ndarray) -> list[np.ndarray]:

@@ -34,7 +34,7 @@ class IndexWindowAugmenter(Augmenter):
         a0 = int(nearest_index(robot_t, np.asarray(frame_t[:1]))[0])
         anchors = a0 + ratio * np.arange(len(frame_t), dtype=np.int64)
         plans = []
-        for j in self.offsets(ratio):
+        for j in self.window_offsets(self.offsets(ratio), ratio):
             idx = anchors + int(j)
             plans.append(np.where((idx >= 0) & (idx < n_robot), idx, -1).astype(np.int64))
         return plans

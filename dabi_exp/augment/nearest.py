@@ -22,7 +22,7 @@ class Nearest(Augmenter):
         dt = median_period(robot_t, "robot")
         lo, hi = robot_t[0] - 0.5 * dt, robot_t[-1] + 0.5 * dt
         plans = []
-        for j in self.symmetric_offsets(self.n_copies(ratio)):
+        for j in self.window_offsets(self.symmetric_offsets(self.n_copies(ratio)), ratio):
             target = frame_t + j * dt
             idx = nearest_index(robot_t, target)
             plans.append(np.where((target >= lo) & (target <= hi), idx, -1).astype(np.int64))

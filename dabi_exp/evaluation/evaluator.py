@@ -15,6 +15,7 @@ import numpy as np
 from omegaconf import DictConfig
 from tqdm import tqdm
 
+from dabi_exp.evaluation.preflight import preflight
 from dabi_exp.evaluation.rollout import run_trial
 from dabi_exp.evaluation.video import RolloutVideo
 from dabi_exp.objects import OBJECTS, check_object_names
@@ -57,7 +58,10 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
     results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint), "objects": []}
     latencies: list[float] = []
     t0 = time.perf_counter()
+    errored = 0
     try:
+        if objects:  # a mismatched checkpoint fails here, not as a 0 % table
+            preflight(env, policy, objects[0], trial_seed(eval_cfg, seed, 0), checkpoint=str(checkpoint))
         bar = tqdm(total=len(objects) * trials, desc=f"evaluate {method}", unit="trial")
         for name in objects:
             entry = {"object": name, "trained": OBJECTS[name].trained, "trials": []}
@@ -71,6 +75,7 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
                 if video is not None:
                     video.close()
                 latencies.extend(outcome.inference_ms)
+                errored += outcome.error is not None
                 entry["trials"].append(outcome.as_json())
                 bar.set_postfix(object=name, reached=_reached(outcome.stages), refresh=False)
                 bar.update()
@@ -80,6 +85,12 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
         env.close()
     wall = time.perf_counter() - t0
     n_trials = len(objects) * trials
+    # trials a sim step ended with an exception (each trial's "error" says which): they count as
+    # failed at the stage reached, and the table names them
+    results["errored_trials"] = errored
+    if errored:
+        log.warning("Evaluation: %d of %d trials ended by an exception in a sim step (see 'error' "
+                    "in %s)", errored, n_trials, out_dir / "results.json")
     lat = np.asarray(latencies) if latencies else np.zeros(1)
     results["timing"] = {
         "wall_seconds": round(wall, 2),

@@ -7,8 +7,8 @@ from typing import Any
 
 import lightning.pytorch as pl
 import torch
-from hydra.utils import get_class
 from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
+from lightning.fabric.utilities.exceptions import MisconfigurationException
 from omegaconf import DictConfig, OmegaConf
 
 from .config import BiActConfig
@@ -18,6 +18,48 @@ from .metrics_logger import MetricsCSVLogger
 LAST_CKPT = "last.ckpt"
 # Trainer arguments train_policy owns (set from run_dir / the callbacks below).
 _RESERVED = ("callbacks", "logger", "default_root_dir", "enable_checkpointing")
+
+
+# Keys of the trainer group that train_policy consumes itself (never passed to the Trainer).
+OWN_KEYS = ("_target_", "progress_refresh_rate")
+DEFAULT_TRAINER = "lightning.pytorch.Trainer"
+
+
+def trainer_class(tc: dict) -> type:
+    """The Trainer class ``trainer._target_`` names, checked before anything is built."""
+    from dabi_exp.targets import resolve_target
+
+    return resolve_target({"_target_": tc.get("_target_", DEFAULT_TRAINER)}, pl.Trainer, "trainer")
+
+
+def _check_trainer_values(tc: dict, cls: type) -> None:
+    """Unknown keys and values the Trainer would reject late (or with a ZeroDivisionError)."""
+    import inspect
+
+    from dabi_exp.config_values import need_int, need_number, unknown_keys
+
+    params = inspect.signature(cls.__init__).parameters
+    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        msg = unknown_keys([k for k in tc if k not in OWN_KEYS], [p for p in params if p != "self"], "trainer")
+        if msg:
+            raise ValueError(msg)
+    vci = tc.get("val_check_interval")
+    if vci is not None:
+        if isinstance(vci, float) and not vci.is_integer():
+            need_number(vci, "trainer.val_check_interval", 0.0, 1.0, low_open=True)
+        else:
+            need_int(int(vci) if isinstance(vci, float) else vci, "trainer.val_check_interval", 1)
+    for key, minimum in (("check_val_every_n_epoch", 1), ("max_epochs", -1), ("log_every_n_steps", 1),
+                         ("accumulate_grad_batches", 1), ("num_sanity_val_steps", -1), ("min_steps", 0)):
+        if tc.get(key) is not None:
+            need_int(tc[key], f"trainer.{key}", minimum)
+    for key in ("limit_train_batches", "limit_val_batches"):
+        value = tc.get(key)
+        if value is not None and not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+            need_number(value, f"trainer.{key}", 0.0, 1.0)
+    need_number(tc.get("gradient_clip_val"), "trainer.gradient_clip_val", 0.0, allow_none=True)
+    if tc.get("progress_refresh_rate") is not None:
+        need_int(tc["progress_refresh_rate"], "trainer.progress_refresh_rate", 0)
 
 
 def validate_trainer_cfg(trainer_cfg: DictConfig | dict) -> dict[str, Any]:
@@ -30,6 +72,7 @@ def validate_trainer_cfg(trainer_cfg: DictConfig | dict) -> dict[str, Any]:
         raise ValueError(f"trainer.max_steps must be a positive integer (or -1 with max_epochs), got {max_steps!r}")
     if max_steps == -1 and tc.get("max_epochs") in (None, -1):
         raise ValueError("trainer.max_steps is -1 and trainer.max_epochs is unset: training would never stop")
+    _check_trainer_values(tc, trainer_class(tc))
     return tc
 
 
@@ -89,10 +132,16 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
         trainer_kwargs.pop("progress_refresh_rate", None)
     logger = MetricsCSVLogger(run_dir / "metrics.csv", append=resume_from is not None,
                               resume_step=_checkpoint_step(resume_from) if resume_from else None)
-    trainer_cls = get_class(trainer_kwargs.pop("_target_", "lightning.pytorch.Trainer"))
-    trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
-    trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume_from) if resume_from else None)
+    trainer_cls = trainer_class(trainer_kwargs)
+    trainer_kwargs.pop("_target_", None)
+    try:
+        trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
+    except (TypeError, ValueError, MisconfigurationException) as e:  # e.g. accelerator=gpu without one
+        raise ValueError(f"trainer: {type(e).__name__}: {e}") from None
+    # weights_only: a checkpoint is code under full unpickling; ours hold tensors + plain containers
+    trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume_from) if resume_from else None,
+                weights_only=True)
     # ModelCheckpoint saves last.ckpt at validation / epoch ends; max_steps can stop between them.
     # Save the final state explicitly so last.ckpt is always the trained policy (all ranks call).
-    trainer.save_checkpoint(str(last))
+    trainer.save_checkpoint(str(last), weights_only=False)  # full state: resumable
     return last

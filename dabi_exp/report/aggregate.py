@@ -323,6 +323,19 @@ def collect(dirs: Iterable) -> Collection:
 # --------------------------------------------------------------------------- numbers
 
 
+def errored_trials_note(run: Run) -> str | None:
+    """A line naming the trials of ``run`` that a sim exception ended (they are tabled as failed
+    at the stage reached, so the reader must know how many there were)."""
+    errors = [t["error"] for e in run.data["objects"] for t in e["trials"] if t.get("error")]
+    n = max(len(errors), int(run.data.get("errored_trials") or 0))
+    if not n:
+        return None
+    total = sum(len(e["trials"]) for e in run.data["objects"])
+    first = f"; first: {errors[0]}" if errors else ""
+    return (f"{run.job_dir} (method {run.method!r} seed {run.seed}): {n} of {total} trials ended by "
+            f"an exception in a sim step, tabled as failed at the stage reached{first}")
+
+
 def _pct(k: int, n: int) -> float:
     return 100.0 * k / n
 
@@ -349,6 +362,10 @@ def build_collection(runs: list[Run], problems: list[str] | None = None) -> Coll
         else:
             seen_pairs[key] = run.job_dir
 
+    for run in runs:
+        note = errored_trials_note(run)
+        if note:
+            problems.append(note)
     col = Collection(runs=list(runs), problems=problems, methods=methods)
     for method in methods:
         mruns = [r for r in runs if r.method == method]

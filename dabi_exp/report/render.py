@@ -128,7 +128,7 @@ def format_markdown(collection: Collection, title: str = "Table II — Put-in-Dr
                 f"{_num(s.total_pct)} | {_num(s.ci_low_pct)}–{_num(s.ci_high_pct)} | "
                 f"{DASH if s.paper_total_pct is None else _num(s.paper_total_pct)} |"
             )
-    out += ["", "### Failed or missing jobs", ""]
+    out += ["", "### Failed or missing jobs, errored trials", ""]
     if col.problems:
         out += [f"- {p}" for p in col.problems]
     else:
@@ -241,7 +241,7 @@ def format_latex(collection: Collection) -> str:
             )
         out += [r"    \hline", r"  \end{tabular}"]
     if col.problems:
-        out += ["", r"  \vspace{1ex}", r"  \raggedright\footnotesize Failed or missing jobs:",
+        out += ["", r"  \vspace{1ex}", r"  \raggedright\footnotesize Failed or missing jobs, errored trials:",
                 r"  \begin{itemize}"]
         out += [r"    \item " + tex_escape(p) for p in col.problems]
         out.append(r"  \end{itemize}")
