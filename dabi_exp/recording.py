@@ -199,8 +199,10 @@ def _read_yaml(path: Path) -> dict:
     if not path.is_file():
         raise RecordingError(f"{path}: file is missing")
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as e:
+        raise RecordingError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    except (yaml.YAMLError, RecursionError) as e:
         raise RecordingError(f"{path}: not valid YAML ({e})") from None
     if not isinstance(data, dict):
         raise RecordingError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
@@ -217,6 +219,8 @@ def load_dataset_info(root: str | Path) -> dict:
         if key not in info:
             raise RecordingError(f"{path}: field {key!r} is missing")
     try:
+        if isinstance(info["robot_hz"], bool):
+            raise TypeError
         robot_hz = float(info["robot_hz"])
     except (TypeError, ValueError):
         raise RecordingError(f"{path}: field 'robot_hz' must be a number, got {info['robot_hz']!r}") from None
@@ -227,16 +231,22 @@ def load_dataset_info(root: str | Path) -> dict:
         raise RecordingError(f"{path}: field 'cameras' must map camera names to rates in Hz")
     cameras = {}
     for name, hz in cams.items():
+        if not isinstance(name, str) or not name or "/" in name or name.startswith("."):
+            raise RecordingError(f"{path}: camera name {name!r} must be a plain directory name")
         try:
+            if isinstance(hz, bool):
+                raise TypeError
             hz = float(hz)
         except (TypeError, ValueError):
             raise RecordingError(f"{path}: cameras.{name} must be a rate in Hz, got {hz!r}") from None
         if not np.isfinite(hz) or hz <= 0:
             raise RecordingError(f"{path}: cameras.{name} must be positive, got {hz}")
         cameras[str(name)] = hz
-    joints = list(info.get("joints", JOINTS))
-    if len(joints) != N_JOINTS:
-        raise RecordingError(f"{path}: field 'joints' must list {N_JOINTS} joints, got {joints}")
+    joints = info.get("joints", list(JOINTS))
+    if not isinstance(joints, list) or len(joints) != N_JOINTS or \
+            not all(isinstance(j, (str, int)) and not isinstance(j, bool) for j in joints):
+        raise RecordingError(f"{path}: field 'joints' must list {N_JOINTS} joint names, got {joints!r}")
+    joints = [str(j) for j in joints]
     return {**info, "robot_hz": robot_hz, "cameras": cameras, "joints": joints}
 
 
@@ -244,14 +254,20 @@ def _read_csv(path: Path, expected: tuple[str, ...]) -> tuple[np.ndarray, list[s
     """Read a numeric CSV with a header, returning columns in ``expected`` order."""
     if not path.is_file():
         raise RecordingError(f"{path}: file is missing")
-    with path.open() as f:
-        header = [h.strip() for h in f.readline().strip().split(",")]
+    try:
+        with path.open(encoding="utf-8") as f:
+            header = [h.strip() for h in f.readline().strip().split(",")]
+    except UnicodeDecodeError as e:
+        raise RecordingError(f"{path}: header is not UTF-8 text ({e.reason} at byte {e.start})") from None
     missing = [c for c in expected if c not in header]
+    duplicate = sorted({c for c in header if header.count(c) > 1 and c in expected})
+    if duplicate:
+        raise RecordingError(f"{path}: column(s) {duplicate} appear more than once in the header")
     if missing:
         raise RecordingError(f"{path}: missing column(s) {missing} (header has {len(header)} columns)")
     try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
-    except ValueError as e:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64, encoding="utf-8")
+    except ValueError as e:  # UnicodeDecodeError is a ValueError too
         raise RecordingError(f"{path}: unreadable numbers ({e})") from None
     if data.shape[0] == 0:
         raise RecordingError(f"{path}: no data rows")
@@ -404,6 +420,12 @@ def load_episode(path: str | Path, info: dict | None = None) -> Episode:
     data, _ = _read_csv(robot_csv, ROBOT_COLUMNS)
     robot_t = np.ascontiguousarray(data[:, 0])
     _check_times(robot_csv, robot_t, info["robot_hz"], "the robot stream")
+    # the streams are float32: a value finite in float64 (1e39) may not be
+    too_big = np.abs(data[:, 1:]) > np.finfo(np.float32).max
+    if too_big.any():
+        row, col = np.argwhere(too_big)[0]
+        raise RecordingError(f"{robot_csv}: value {data[row, col + 1]:g} in column {ROBOT_COLUMNS[col + 1]!r}, "
+                             f"data row {row + 1}, overflows float32")
     leader = np.ascontiguousarray(data[:, 1:1 + STATE_DIM], dtype=np.float32)
     follower = np.ascontiguousarray(data[:, 1 + STATE_DIM:], dtype=np.float32)
     half_tick = 0.5 / info["robot_hz"]
@@ -415,6 +437,12 @@ def load_episode(path: str | Path, info: dict | None = None) -> Episode:
         if not cam_dir.is_dir():
             raise RecordingError(f"{cam_dir}: camera directory is missing (declared in dataset.yaml)")
         ts, _ = _read_csv(ts_csv, ("frame", "t"))
+        frame_no = ts[:, 0]
+        expected_no = np.arange(len(frame_no))
+        if not np.array_equal(frame_no, expected_no):
+            row = int(np.argmax(frame_no != expected_no))
+            raise RecordingError(f"{ts_csv}: column 'frame' must number the frames 0, 1, 2, ... in order; "
+                                 f"data row {row + 1} has {frame_no[row]:g}, expected {row}")
         t = np.ascontiguousarray(ts[:, 1])
         if robot_t[-1] - robot_t[0] < 1.0 / hz:
             raise RecordingError(f"{robot_csv}: the episode lasts {robot_t[-1] - robot_t[0]:.4f} s, "
