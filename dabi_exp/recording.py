@@ -437,17 +437,17 @@ def load_episode(path: str | Path, info: dict | None = None) -> Episode:
         if not cam_dir.is_dir():
             raise RecordingError(f"{cam_dir}: camera directory is missing (declared in dataset.yaml)")
         ts, _ = _read_csv(ts_csv, ("frame", "t"))
+        t = np.ascontiguousarray(ts[:, 1])
+        if robot_t[-1] - robot_t[0] < 1.0 / hz:
+            raise RecordingError(f"{robot_csv}: the episode lasts {robot_t[-1] - robot_t[0]:.4f} s, "
+                                 f"shorter than one period of camera {name!r} ({1.0 / hz:.4f} s)")
+        _check_times(ts_csv, t, hz, f"camera {name!r}")
         frame_no = ts[:, 0]
         expected_no = np.arange(len(frame_no))
         if not np.array_equal(frame_no, expected_no):
             row = int(np.argmax(frame_no != expected_no))
             raise RecordingError(f"{ts_csv}: column 'frame' must number the frames 0, 1, 2, ... in order; "
                                  f"data row {row + 1} has {frame_no[row]:g}, expected {row}")
-        t = np.ascontiguousarray(ts[:, 1])
-        if robot_t[-1] - robot_t[0] < 1.0 / hz:
-            raise RecordingError(f"{robot_csv}: the episode lasts {robot_t[-1] - robot_t[0]:.4f} s, "
-                                 f"shorter than one period of camera {name!r} ({1.0 / hz:.4f} s)")
-        _check_times(ts_csv, t, hz, f"camera {name!r}")
         if t[0] < robot_t[0] - half_tick or t[-1] > robot_t[-1] + half_tick:
             raise RecordingError(f"{ts_csv}: camera timestamps {t[0]:.4f}..{t[-1]:.4f} s fall outside "
                                  f"the robot time span {robot_t[0]:.4f}..{robot_t[-1]:.4f} s")
