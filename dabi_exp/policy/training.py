@@ -13,6 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from .config import BiActConfig
 from .lightning_module import BiActLightningModule
+from .loggers import build_loggers
 from .metrics_logger import MetricsCSVLogger
 
 LAST_CKPT = "last.ckpt"
@@ -132,6 +133,7 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
         trainer_kwargs.pop("progress_refresh_rate", None)
     logger = MetricsCSVLogger(run_dir / "metrics.csv", append=resume_from is not None,
                               resume_step=_checkpoint_step(resume_from) if resume_from else None)
+    logger = [logger, *build_loggers(cfg.get("logger"), run_dir)]  # metrics.csv first, then `logger:`
     trainer_cls = trainer_class(trainer_kwargs)
     trainer_kwargs.pop("_target_", None)
     try:
