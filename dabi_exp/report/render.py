@@ -215,7 +215,7 @@ def format_markdown(collection: Collection, title: str = "Table II — Put-in-Dr
                                               *cells, str(g.trials)]) + " |")
         out += _seed_summary_markdown(col)
         out += _comparisons_markdown(col)
-    out += ["", "### Failed or missing jobs", ""]
+    out += ["", "### Failed or missing jobs, errored trials", ""]
     if col.problems:
         out += [f"- {p}" for p in col.problems]
     else:
@@ -350,7 +350,7 @@ def format_latex(collection: Collection) -> str:
             out += [r"    \hline", r"  \end{tabular}", "",
                     r"  \footnotesize " + tex_escape(COMPARISONS_NOTE)]
     if col.problems:
-        out += ["", r"  \vspace{1ex}", r"  \raggedright\footnotesize Failed or missing jobs:",
+        out += ["", r"  \vspace{1ex}", r"  \raggedright\footnotesize Failed or missing jobs, errored trials:",
                 r"  \begin{itemize}"]
         out += [r"    \item " + tex_escape(p) for p in col.problems]
         out.append(r"  \end{itemize}")
