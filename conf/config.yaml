@@ -5,6 +5,8 @@ defaults:
   - window: default
   - model: bi_act_small
   - trainer: cpu
+  # learning-rate schedule and weight averaging, one for every method (constant | warmup_cosine)
+  - schedule: constant
   - eval: default
   - _self_
   # conf/experiment/<name>.yaml: versioned override files applied last (table2_smoke, ...)
@@ -30,9 +32,15 @@ resume: false
 data:
   chunk_size: ${model.chunk_size}
   batch_size: ${model.batch_size}
-  # Episodes held out for validation (by episode, never by frame); 0 trains on every demo.
+  # Units held out for validation; 0 trains on every demo.
   val_fraction: 0.2
   split_seed: 1234
+  # The validation unit: `episodes` (whole recorded demos, never a frame of a training demo) or
+  # `copies` (ACT fed the augmented copies as episodes: validation holds near-copies of training data).
+  split: episodes
+  # What one epoch draws: `frames` (every episode x copy x frame) or `episodes` (ACT's
+  # EpisodicDataset: one random frame per episode x copy, last partial batch kept).
+  sampling: frames
   # DataLoader workers; frames are memory-mapped so 0 is fast; forced to 0 inside daemonic
   # launcher workers, which may not have children.
   num_workers: 0

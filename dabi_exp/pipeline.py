@@ -48,6 +48,7 @@ def check_config(cfg: DictConfig) -> Augmenter:
     augmenter = build_augmenter(cfg.augment)
     BiActConfig.from_cfg(cfg.model)  # ValueError naming model.<key>
     validate_trainer_cfg(cfg.trainer)  # ValueError naming trainer.<key>
+    check_protocol_cfg(cfg)  # data.sampling/split, schedule.*, eval.checkpoint/curve_steps
     if cfg.eval.enabled and kind == "sim":
         from dabi_exp.evaluation.evaluator import check_eval_cfg
 
@@ -55,8 +56,31 @@ def check_config(cfg: DictConfig) -> Augmenter:
     return augmenter
 
 
+def check_protocol_cfg(cfg: DictConfig) -> None:
+    from dabi_exp.data.sampling import check_sampling
+    from dabi_exp.data.split import check_split
+    from dabi_exp.policy.protocol import TrainingProtocol
+
+    check_sampling(str(cfg.data.get("sampling", "frames")))
+    check_split(str(cfg.data.get("split", "episodes")))
+    protocol = TrainingProtocol.from_cfg(cfg)
+    if protocol.rule == "best_val" and float(cfg.data.val_fraction) == 0:
+        raise ValueError("eval.checkpoint=best_val needs a validation set: data.val_fraction is 0")
+
+
 def write_resolved_config(cfg: DictConfig, run_dir: Path) -> Path:
     return atomic_write_text(Path(run_dir) / "config_resolved.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+
+
+def record_training_run(cfg: DictConfig, run_dir: Path) -> Path:
+    """Add what training actually ran (``training_run``: budget, optimizer steps, epochs) to
+    config_resolved.yaml, beside the configuration that asked for it."""
+    from dabi_exp.policy.protocol import read_training_record
+
+    record = read_training_record(run_dir)
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved["training_run"] = {k: record[k] for k in ("budget", "optimizer_steps", "epochs_run")}
+    return atomic_write_text(Path(run_dir) / "config_resolved.yaml", OmegaConf.to_yaml(resolved))
 
 
 def route_lightning_logs_through_hydra() -> None:
@@ -86,20 +110,22 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path) -> dict | None:
     episodes = load_dataset(root, progress=True)
     datamodule = DabiDataModule(episodes, augmenter, chunk_size=cfg.data.chunk_size,
                                 batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
-                                split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers)
+                                split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers,
+                                sampling=str(cfg.data.get("sampling", "frames")),
+                                split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed))
     datamodule.setup()  # plan errors (e.g. a non-integer ratio) surface before training
     log.info("Method %s: %s", cfg.method, datamodule.train_dataset.describe())
     checkpoint = train_policy(cfg, datamodule, run_dir, resume=bool(cfg.resume))
+    record_training_run(cfg, run_dir)
     if not cfg.eval.enabled:
         log.info("eval.enabled=false: skipping evaluation")
         return None
     if source_kind(cfg.source) != "sim":
         log.info("source=%s cannot be simulated: evaluate %s on the robot", cfg.source.kind, checkpoint)
         return None
-    from dabi_exp.evaluation.evaluator import evaluate_checkpoint
+    from dabi_exp.evaluation.checkpoints import evaluate_run
     from dabi_exp.report import run_table
 
-    results = evaluate_checkpoint(checkpoint, cfg.source, cfg.eval, run_dir / "eval",
-                                  method=str(cfg.method), seed=int(cfg.seed))
+    results = evaluate_run(cfg, run_dir)  # eval.checkpoint's checkpoint, then eval.curve_steps
     print(run_table(run_dir))
     return results

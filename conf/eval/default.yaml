@@ -1,5 +1,11 @@
 # Rollouts of the trained policy in the PyBullet Put-in-Drawer sim (Table II protocol).
 enabled: true
+# The checkpoint evaluated into eval/results.json, fixed before training: last | best_val | a step
+# count N. best_val selects on validation loss (with data.split=copies: near-copies of training data).
+checkpoint: last
+# More optimizer-step counts to keep and evaluate from the same run (a budget curve for the cost of
+# one training run), each into eval/step_<N>/results.json; [] for none.
+curve_steps: []
 # Objects to evaluate, in table order (default: the 8 objects of Table I, trained and untrained).
 objects: [foam_ball, red_bouncy, pink_bouncy, black_bouncy, table_tennis, bottle_cap, eye_cream, glue_jar]
 # Trials per object (the paper evaluated each object 5 times).

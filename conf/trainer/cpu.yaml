@@ -5,7 +5,9 @@ accelerator: cpu
 devices: 1
 strategy: auto
 precision: 32-true        # or bf16-mixed (autocast; 1.1-2x faster on recent CPUs)
+budget: steps             # steps: stop at max_steps | epochs: stop after `epochs` passes over the method's data
 max_steps: 2000           # contract key
+epochs: null              # passes over the training set when budget=epochs (data.sampling says what one is)
 max_epochs: null          # step-bounded; epochs of an augmented dataset are long
 val_check_interval: 500   # validate every N training steps, across epoch boundaries ...
 check_val_every_n_epoch: null  # ... (must be null for a step interval larger than an epoch)

@@ -6,7 +6,9 @@ devices: -1               # all visible GPUs
 num_nodes: 1
 strategy: ddp             # Hydra apps are not re-launchable by ddp_spawn; ddp re-executes the command
 precision: bf16-mixed
+budget: steps             # steps: stop at max_steps | epochs: stop after `epochs` passes over the method's data
 max_steps: 20000          # contract key
+epochs: null              # passes over the training set when budget=epochs (data.sampling says what one is)
 max_epochs: null
 val_check_interval: 1000
 check_val_every_n_epoch: null

@@ -4,7 +4,9 @@ accelerator: gpu
 devices: 1
 strategy: auto
 precision: bf16-mixed     # 32-true for bit-comparable runs
+budget: steps             # steps: stop at max_steps | epochs: stop after `epochs` passes over the method's data
 max_steps: 20000          # contract key
+epochs: null              # passes over the training set when budget=epochs (data.sampling says what one is)
 max_epochs: null
 val_check_interval: 1000
 check_val_every_n_epoch: null

@@ -7,8 +7,9 @@ Add your own with one class (subclass :class:`Augmenter`, implement ``plans``) a
 from dabi_exp.augment.base import AugmentConfigError, Augmenter, measured_ratio
 from dabi_exp.augment.index_window import Dabi, Downsample, Forward, IndexWindowAugmenter, nearest_index
 from dabi_exp.augment.nearest import Nearest
+from dabi_exp.augment.noise import Noise
 
 __all__ = [
     "AugmentConfigError", "Augmenter", "Dabi", "Downsample", "Forward", "IndexWindowAugmenter",
-    "Nearest", "measured_ratio", "nearest_index",
+    "Nearest", "Noise", "measured_ratio", "nearest_index",
 ]

@@ -7,7 +7,7 @@ memory than the raw recordings.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 import numpy as np
 import torch
@@ -29,7 +29,10 @@ class AugmentedDataset(Dataset):
     """
 
     def __init__(self, episodes: Sequence[Episode], augmenter: Augmenter, chunk_size: int,
-                 camera_names: Sequence[str] | None = None):
+                 camera_names: Sequence[str] | None = None,
+                 keep_copies: Collection[tuple[int, int]] | None = None):
+        """``keep_copies``: the (episode position, copy) pairs to serve (default all); the others'
+        plans are blanked to -1, so they yield no samples and no normalisation statistics."""
         if not episodes:
             raise ValueError("AugmentedDataset: no episodes given")
         if int(chunk_size) != chunk_size or chunk_size < 1:
@@ -45,6 +48,8 @@ class AugmentedDataset(Dataset):
         for e, ep in enumerate(self.episodes):
             ref_t = ep.cameras[self.camera_names[0]].t
             plans = self._checked_plans(ep, ref_t)
+            if keep_copies is not None:
+                plans[[c for c in range(len(plans)) if (e, c) not in keep_copies]] = -1
             self.plans.append(plans)
             self.camera_frame.append({
                 name: np.arange(len(ref_t)) if name == self.camera_names[0]
@@ -53,6 +58,11 @@ class AugmentedDataset(Dataset):
             index.append(np.column_stack([np.full(len(copy), e), copy, frame]))
         self.index = np.concatenate(index).astype(np.int64)
         self.copies_per_episode = [len(p) for p in self.plans]
+        # Optional augmenter hook (the noise control): a perturbation of the state of sample
+        # (episode, copy, frame), built once from these episodes; see Augmenter.state_noise.
+        hook = getattr(augmenter, "state_noise", None)
+        self.state_noise = hook(self.episodes, [ep.cameras[self.camera_names[0]].t for ep in self.episodes]) \
+            if callable(hook) else None
 
     def _check_cameras(self) -> tuple[int, int]:
         shapes = set()
@@ -99,9 +109,12 @@ class AugmentedDataset(Dataset):
         actions = ep.leader[np.maximum(robot_idx, 0)]
         actions[is_pad] = 0.0
         images = np.stack([ep.cameras[n].frames[self.camera_frame[e][n][i]] for n in self.camera_names])
+        state = ep.follower[plan[i]].copy()
+        if self.state_noise is not None:
+            state = self.state_noise(state, int(e), int(c), int(i))
         return {
             "images": torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))),
-            "state": torch.from_numpy(ep.follower[plan[i]].copy()),
+            "state": torch.from_numpy(state),
             "actions": torch.from_numpy(actions),
             "is_pad": torch.from_numpy(is_pad),
         }

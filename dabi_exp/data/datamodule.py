@@ -12,6 +12,8 @@ from torch.utils.data import DataLoader
 
 from dabi_exp.augment import Augmenter
 from dabi_exp.data.augmented_dataset import AugmentedDataset
+from dabi_exp.data.sampling import EpisodicSampler, check_sampling, items_per_epoch, steps_per_epoch
+from dabi_exp.data.split import check_split, split_copies, split_units
 from dabi_exp.recording import Episode
 
 log = logging.getLogger(__name__)
@@ -19,13 +21,7 @@ log = logging.getLogger(__name__)
 
 def split_episodes(n: int, val_fraction: float, seed: int) -> tuple[list[int], list[int]]:
     """Hold out ``round(n * val_fraction)`` whole episodes (at least 1 when asked, never all)."""
-    if not 0 <= val_fraction < 1:
-        raise ValueError(f"data.val_fraction must be in [0, 1), got {val_fraction}")
-    if val_fraction == 0 or n < 2:
-        return list(range(n)), []
-    n_val = min(max(1, round(n * val_fraction)), n - 1)
-    order = np.random.default_rng(seed).permutation(n)  # its own seed: the split never moves with `seed`
-    return sorted(order[n_val:].tolist()), sorted(order[:n_val].tolist())
+    return split_units(n, val_fraction, seed)
 
 
 def effective_workers(requested: int) -> int:
@@ -39,7 +35,10 @@ def effective_workers(requested: int) -> int:
 class DabiDataModule(L.LightningDataModule):
     def __init__(self, episodes: Sequence[Episode], augmenter: Augmenter, chunk_size: int,
                  batch_size: int, val_fraction: float = 0.2, split_seed: int = 1234,
-                 num_workers: int = 0):
+                 num_workers: int = 0, sampling: str = "frames", split: str = "episodes",
+                 seed: int = 0):
+        """``sampling``: ``frames`` | ``episodes`` (see data/sampling.py); ``split``: the
+        validation unit, ``episodes`` | ``copies`` (data/split.py); ``seed``: episodic draws."""
         super().__init__()
         if int(batch_size) != batch_size or batch_size < 1:
             raise ValueError(f"data.batch_size must be an integer >= 1, got {batch_size}")
@@ -50,13 +49,21 @@ class DabiDataModule(L.LightningDataModule):
         self.chunk_size = int(chunk_size)
         self.batch_size = int(batch_size)
         self.num_workers = int(num_workers)
-        self.train_idx, self.val_idx = split_episodes(len(self.episodes), val_fraction, split_seed)
+        self.sampling = check_sampling(sampling)
+        self.split = check_split(split)
+        self.seed = int(seed)
+        self.val_fraction, self.split_seed = float(val_fraction), int(split_seed)
+        self.train_idx, self.val_idx = split_episodes(len(self.episodes), val_fraction, split_seed) \
+            if self.split == "episodes" else (list(range(len(self.episodes))), [])
         self.train_dataset: AugmentedDataset | None = None
         self.val_dataset: AugmentedDataset | None = None
         self.stats: dict[str, np.ndarray] | None = None
 
     def setup(self, stage: str | None = None) -> None:
         if self.train_dataset is not None:
+            return
+        if self.split == "copies":
+            self._setup_copy_split()
             return
         self.train_dataset = AugmentedDataset([self.episodes[i] for i in self.train_idx],
                                               self.augmenter, self.chunk_size)
@@ -65,6 +72,24 @@ class DabiDataModule(L.LightningDataModule):
                                                 self.augmenter, self.chunk_size,
                                                 camera_names=self.train_dataset.camera_names)
         self.stats = self.train_dataset.normalization_stats()
+
+    def _setup_copy_split(self) -> None:
+        every = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size)
+        train, val = split_copies(every.copies_per_episode, self.val_fraction, self.split_seed)
+        self.train_dataset = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size, keep_copies=train)
+        if val:
+            self.val_dataset = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size,
+                                                camera_names=self.train_dataset.camera_names, keep_copies=val)
+        self.stats = self.train_dataset.normalization_stats()
+
+    def epoch_items(self) -> int:
+        """Items of one training epoch under ``sampling`` (frames, or (episode, copy) pairs)."""
+        self.setup()
+        return items_per_epoch(len(self.train_dataset), len(EpisodicSampler(self.train_dataset.index, 0)),
+                               self.sampling)
+
+    def steps_per_epoch(self, world_size: int = 1) -> int:
+        return steps_per_epoch(self.epoch_items(), self.batch_size, world_size)
 
     @property
     def camera_names(self) -> list[str]:
@@ -78,8 +103,12 @@ class DabiDataModule(L.LightningDataModule):
 
     def _loader(self, dataset: AugmentedDataset, shuffle: bool) -> DataLoader:
         workers = effective_workers(self.num_workers)
-        return DataLoader(dataset, batch_size=self.batch_size, shuffle=shuffle, num_workers=workers,
-                          persistent_workers=workers > 0, drop_last=False)
+        # episodes: ACT's one random frame per (episode, copy); validation draws are fixed by the seed
+        sampler = EpisodicSampler(dataset.index, self.seed if shuffle else self.seed + 1, shuffle) \
+            if self.sampling == "episodes" else None
+        return DataLoader(dataset, batch_size=self.batch_size, shuffle=shuffle and sampler is None,
+                          sampler=sampler, num_workers=workers, persistent_workers=workers > 0,
+                          drop_last=False)
 
     def train_dataloader(self) -> DataLoader:
         self.setup()

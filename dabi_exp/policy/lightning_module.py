@@ -17,6 +17,7 @@ import torch
 from .bi_act import BiActModel, kl_divergence, masked_l1
 from .config import BiActConfig
 from .normalizer import Normalizer
+from .schedule import attach_schedule
 
 
 class BiActLightningModule(pl.LightningModule):
@@ -42,6 +43,8 @@ class BiActLightningModule(pl.LightningModule):
         if stats is not None:
             self.normalizer.set_stats(stats)
         self.model = BiActModel(cfg, load_backbone_weights=load_backbone_weights)
+        # (Schedule, total optimizer steps) set by train_policy; None = constant learning rates
+        self.lr_schedule = None
 
     # -- loss -------------------------------------------------------------------------------
     def compute_loss(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -78,7 +81,8 @@ class BiActLightningModule(pl.LightningModule):
             {"params": [p for p in params if id(p) in backbone_ids], "lr": self.cfg.backbone.lr},
         ]
         groups = [g for g in groups if g["params"]]
-        return torch.optim.AdamW(groups, lr=self.cfg.lr, weight_decay=self.cfg.weight_decay)
+        optimizer = torch.optim.AdamW(groups, lr=self.cfg.lr, weight_decay=self.cfg.weight_decay)
+        return attach_schedule(optimizer, *self.lr_schedule) if self.lr_schedule else optimizer
 
     # -- inference helper -------------------------------------------------------------------
     @torch.no_grad()

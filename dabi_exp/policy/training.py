@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -11,10 +12,14 @@ from hydra.utils import get_class
 from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from omegaconf import DictConfig, OmegaConf
 
+from .budget import apply_budget, plan_budget, pop_budget_keys
+from .checkpoint_rule import SaveAtSteps
 from .config import BiActConfig
 from .lightning_module import BiActLightningModule
 from .metrics_logger import MetricsCSVLogger
+from .protocol import TrainingProtocol, write_training_record
 
+log = logging.getLogger(__name__)
 LAST_CKPT = "last.ckpt"
 # Trainer arguments train_policy owns (set from run_dir / the callbacks below).
 _RESERVED = ("callbacks", "logger", "default_root_dir", "enable_checkpointing")
@@ -25,6 +30,8 @@ def validate_trainer_cfg(trainer_cfg: DictConfig | dict) -> dict[str, Any]:
     for key in _RESERVED:
         if key in tc:
             raise ValueError(f"trainer.{key} is set by train_policy; remove it from the trainer config")
+    if pop_budget_keys(tc).budget == "epochs":  # budget/epochs are ours, not Trainer arguments
+        return tc
     max_steps = tc.get("max_steps", -1)
     if not isinstance(max_steps, int) or isinstance(max_steps, bool) or max_steps == 0 or max_steps < -1:
         raise ValueError(f"trainer.max_steps must be a positive integer (or -1 with max_epochs), got {max_steps!r}")
@@ -59,6 +66,9 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     run_dir = Path(run_dir)
     model_cfg = BiActConfig.from_cfg(cfg.model)  # ValueError naming model.<key>
     trainer_kwargs = validate_trainer_cfg(cfg.trainer)
+    budget = pop_budget_keys(OmegaConf.to_container(cfg.trainer, resolve=True)
+                             if isinstance(cfg.trainer, DictConfig) else dict(cfg.trainer))
+    protocol = TrainingProtocol.from_cfg(cfg)  # schedule, checkpoint rule, curve steps
     seed = int(cfg.get("seed", 0))
     pl.seed_everything(seed, workers=True)
 
@@ -83,6 +93,9 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
         every = every if isinstance(every, int) and not isinstance(every, bool) and every > 0 else None
         callbacks.append(ModelCheckpoint(dirpath=ckpt_dir, save_top_k=0, save_last=True,
                                          every_n_train_steps=every))
+    callbacks += protocol.callbacks()
+    if protocol.keep_steps:
+        callbacks.append(SaveAtSteps(ckpt_dir, protocol.keep_steps))
     if trainer_kwargs.get("enable_progress_bar", True):
         callbacks.append(TQDMProgressBar(refresh_rate=int(trainer_kwargs.pop("progress_refresh_rate", 1))))
     else:
@@ -90,9 +103,19 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     logger = MetricsCSVLogger(run_dir / "metrics.csv", append=resume_from is not None,
                               resume_step=_checkpoint_step(resume_from) if resume_from else None)
     trainer_cls = get_class(trainer_kwargs.pop("_target_", "lightning.pytorch.Trainer"))
+    trainer_kwargs = apply_budget(budget, trainer_kwargs)
     trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
+    loader = datamodule.train_dataloader()
+    items = len(loader.sampler) if hasattr(loader.sampler, "__len__") else len(loader.dataset)
+    budget = plan_budget(budget, items, sampling=str(getattr(datamodule, "sampling", "frames")),
+                         batch_size=int(loader.batch_size), world_size=trainer.world_size)
+    log.info("Budget: %s", budget.describe())
+    protocol.check_against(budget, has_val)  # ValueError before any step: rule vs budget
+    module.lr_schedule = (protocol.schedule, budget.planned_steps)
     trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume_from) if resume_from else None)
     # ModelCheckpoint saves last.ckpt at validation / epoch ends; max_steps can stop between them.
     # Save the final state explicitly so last.ckpt is always the trained policy (all ranks call).
     trainer.save_checkpoint(str(last))
+    if trainer.is_global_zero:
+        write_training_record(run_dir, protocol.record(trainer, budget, callbacks, last))
     return last

@@ -1,0 +1,12 @@
+# Control: R copies of downsample with Gaussian noise on the state (copy 0 clean), its
+# per-dimension size measured from the data as the spread within one camera period. Asks: is DABI
+# just noise injection? (dabi_exp/augment/noise.py)
+_target_: dabi_exp.augment.Noise
+ratio: ${window.ratio}
+copies: ${window.copies}
+stride: ${window.stride}
+extra: ${window.extra}
+# multiplies the measured within-period standard deviation
+scale: 1.0
+# fixes the noise of every (episode, copy, frame); moves with the training seed
+seed: ${seed}

@@ -1,0 +1,38 @@
+"""Train/validation split units (``data.split``): whole recorded episodes, or augmented copies.
+
+``episodes`` (the default) holds out whole demonstrations: validation never sees a frame of a
+training demo. ``copies`` is what ACT's code does when the augmented copies are fed to it as
+episodes (the paper's likely protocol): the split is over (episode, copy), so validation copies are
+time-shifted near-copies of training ones, and a best-val checkpoint selects on training data.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SPLITS = ("episodes", "copies")
+
+
+def check_split(split: str) -> str:
+    if split not in SPLITS:
+        raise ValueError(f"data.split must be one of {list(SPLITS)}, got {split!r}")
+    return split
+
+
+def split_units(n: int, val_fraction: float, seed: int) -> tuple[list[int], list[int]]:
+    """Hold out ``round(n * val_fraction)`` of ``n`` units (at least 1 when asked, never all)."""
+    if not 0 <= val_fraction < 1:
+        raise ValueError(f"data.val_fraction must be in [0, 1), got {val_fraction}")
+    if val_fraction == 0 or n < 2:
+        return list(range(n)), []
+    n_val = min(max(1, round(n * val_fraction)), n - 1)
+    order = np.random.default_rng(seed).permutation(n)  # its own seed: the split never moves with `seed`
+    return sorted(order[n_val:].tolist()), sorted(order[:n_val].tolist())
+
+
+def split_copies(copies_per_episode: list[int], val_fraction: float,
+                 seed: int) -> tuple[set[tuple[int, int]], set[tuple[int, int]]]:
+    """(episode, copy) pairs for training and validation, split over all copies of all episodes."""
+    units = [(e, c) for e, n in enumerate(copies_per_episode) for c in range(n)]
+    train, val = split_units(len(units), val_fraction, seed)
+    return {units[i] for i in train}, {units[i] for i in val}

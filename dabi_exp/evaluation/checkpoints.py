@@ -1,0 +1,67 @@
+"""Evaluate a trained run by its checkpoint rule, plus the budget curve's checkpoints.
+
+- ``<run>/eval/results.json``: the primary checkpoint (``eval.checkpoint``: last | best_val | N).
+- ``<run>/eval/step_<N>/results.json``: one per ``eval.curve_steps`` entry the run reached.
+
+Every results.json gets the protocol fields (added to the schema, nothing removed):
+``checkpoint_rule`` (the configured rule), ``checkpoint_selected_by`` (last | best_val | step),
+``checkpoint_step`` and ``steps`` (optimizer steps of the evaluated weights), ``curve``
+(true for budget-curve points), and ``training`` (budget, planned and actual optimizer steps,
+epochs run, schedule; see ``dabi_exp.policy.protocol``). A curve point at the last step reuses the
+primary's rollouts when the primary is that same checkpoint.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+from dabi_exp.policy.checkpoint_rule import Selected
+from dabi_exp.policy.protocol import TrainingProtocol, read_training_record
+from dabi_exp.report.results import write_results
+
+log = logging.getLogger(__name__)
+
+
+def curve_dir(eval_dir: Path, step: int) -> Path:
+    return Path(eval_dir) / f"step_{int(step)}"
+
+
+def protocol_fields(record: dict, selected: Selected, curve: bool) -> dict:
+    training = {k: record[k] for k in ("budget", "optimizer_steps", "epochs_run", "schedule") if k in record}
+    fields = {"checkpoint_rule": record.get("checkpoint_rule", "last"), "checkpoint_selected_by": selected.rule,
+              "checkpoint_step": selected.step, "steps": selected.step, "curve": curve, "training": training}
+    if selected.val_loss is not None:
+        fields["checkpoint_val_loss"] = selected.val_loss
+    return fields
+
+
+def evaluate_run(cfg: DictConfig, run_dir: str | Path) -> dict:
+    """Roll out the primary and the curve checkpoints of ``run_dir``; returns the primary results."""
+    from dabi_exp.evaluation.evaluator import evaluate_checkpoint
+
+    run_dir = Path(run_dir)
+    eval_dir = run_dir / "eval"
+    record = read_training_record(run_dir)
+    primary, curve = TrainingProtocol.from_cfg(cfg).select(record)
+
+    def run(selected: Selected, out_dir: Path, is_curve: bool) -> dict:
+        log.info("Evaluating %s checkpoint at step %d: %s", selected.rule, selected.step, selected.path)
+        results = evaluate_checkpoint(selected.path, cfg.source, cfg.eval, out_dir,
+                                      method=str(cfg.method), seed=int(cfg.seed))
+        results.update(protocol_fields(record, selected, is_curve))
+        write_results(results, out_dir / "results.json")
+        return results
+
+    results = run(primary, eval_dir, False)
+    for point in curve:
+        if point.step == primary.step:  # the same optimizer step: the same weights, same rollouts
+            same = copy.deepcopy(results)
+            same.update(protocol_fields(record, point, True))
+            write_results(same, curve_dir(eval_dir, point.step) / "results.json")
+        else:
+            run(point, curve_dir(eval_dir, point.step), True)
+    return results
