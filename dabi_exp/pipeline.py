@@ -79,7 +79,7 @@ def record_training_run(cfg: DictConfig, run_dir: Path) -> Path:
 
     record = read_training_record(run_dir)
     resolved = OmegaConf.to_container(cfg, resolve=True)
-    resolved["training_run"] = {k: record[k] for k in ("budget", "optimizer_steps", "epochs_run")}
+    resolved["training_run"] = {k: record[k] for k in ("budget", "optimizer_steps", "epochs_run", "epochs_equivalent")}
     return atomic_write_text(Path(run_dir) / "config_resolved.yaml", OmegaConf.to_yaml(resolved))
 
 

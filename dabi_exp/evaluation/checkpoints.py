@@ -31,7 +31,7 @@ def curve_dir(eval_dir: Path, step: int) -> Path:
 
 
 def protocol_fields(record: dict, selected: Selected, curve: bool) -> dict:
-    training = {k: record[k] for k in ("budget", "optimizer_steps", "epochs_run", "schedule") if k in record}
+    training = {k: record[k] for k in ("budget", "optimizer_steps", "epochs_run", "epochs_equivalent", "schedule") if k in record}
     fields = {"checkpoint_rule": record.get("checkpoint_rule", "last"), "checkpoint_selected_by": selected.rule,
               "checkpoint_step": selected.step, "steps": selected.step, "curve": curve, "training": training}
     if selected.val_loss is not None:

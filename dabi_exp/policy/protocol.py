@@ -79,6 +79,8 @@ class TrainingProtocol:
             "budget": budget.as_dict(),
             "optimizer_steps": steps,
             "epochs_run": int(trainer.current_epoch),
+            # the same steps in passes over this method's items (equal steps, unequal epochs)
+            "epochs_equivalent": round(steps / budget.steps_per_epoch, 3) if budget.steps_per_epoch else None,
             "schedule": self.schedule.as_dict(),
             "checkpoint_rule": str(self.rule),
             "curve_steps": self.curve_steps,

@@ -1,0 +1,55 @@
+# @package _global_
+# The paper's likely protocol, done as ACT's training code does it when the augmented copies are
+# fed to it as demonstrations: copies as episodes (data.split=copies, 80/20 over all copies),
+# ACT's EpisodicDataset (one random frame per copy per epoch, last partial batch kept), a budget in
+# epochs (so 10 copies get ~10x the optimizer steps of one), and the best-validation checkpoint.
+# CAVEAT, in every table of it: best_val selects on validation copies that are time-shifted
+# near-copies of the training copies (the same 5 demonstrations), not on held-out demonstrations.
+#   python -m dabi_exp.train -m experiment=table2_act seed=0,1,2,3,4,5
+# Sizes: see docs/protocols.md (measured with threads=1; 6 seeds x 6 methods in ~2 h on 2 cores).
+defaults:
+  - override /model: bi_act_small
+  - override /trainer: cpu
+  - override /schedule: constant     # ACT: constant learning rate, no EMA
+  - override /hydra/launcher: local
+
+source:
+  image: {height: 48, width: 64}
+
+model:
+  chunk_size: 50
+  lr: 2.0e-4
+  backbone:
+    lr: 2.0e-4
+
+data:
+  split: copies
+  val_fraction: 0.2
+  sampling: episodes
+
+trainer:
+  budget: epochs
+  epochs: 600
+  # ACT validates after every epoch: every method gets the same number of best-val chances
+  val_check_interval: null
+  check_val_every_n_epoch: 1
+  limit_val_batches: null
+  log_every_n_steps: 5
+  enable_progress_bar: false
+
+eval:
+  checkpoint: best_val
+  trials: 3               # 8 objects x 3 placements: spend on seeds, not trials
+  max_seconds: 30
+  stall_seconds: 15
+
+threads: 1
+
+hydra:
+  launcher:
+    n_jobs: 2             # one job per core, one torch thread each (threads=1)
+  sweeper:
+    params:
+      augment: downsample,forward,dabi,noise,nearest
+  sweep:
+    dir: outputs/sweeps/table2_act/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,0 +1,51 @@
+# @package _global_
+# The clean protocol: every demonstration trained (no validation split, nothing selected on
+# training data), the same optimizer steps for every method, and the checkpoint fixed in advance
+# (the last one; the primary endpoint). The same run is also evaluated at fixed earlier step counts
+# (eval.curve_steps), so the budget curve -- success against optimizer steps -- costs one training
+# run per method and seed. Each run records its steps and the epochs they amount to.
+#   python -m dabi_exp.train -m experiment=table2_equal seed=0,1,2,3,4,5
+# Sizes: see docs/protocols.md (measured with threads=1; 6 seeds x 6 methods in ~2 h on 2 cores).
+defaults:
+  - override /model: bi_act_small
+  - override /trainer: cpu
+  - override /schedule: constant
+  - override /hydra/launcher: local
+
+source:
+  image: {height: 48, width: 64}
+
+model:
+  chunk_size: 50
+  lr: 2.0e-4
+  backbone:
+    lr: 2.0e-4
+
+data:
+  val_fraction: 0.0
+  sampling: frames
+
+trainer:
+  budget: steps
+  max_steps: 3000
+  val_check_interval: 1000
+  log_every_n_steps: 10
+  enable_progress_bar: false
+
+eval:
+  checkpoint: last
+  curve_steps: [1000, 3000]
+  trials: 3               # 8 objects x 3 placements: spend on seeds, not trials
+  max_seconds: 30
+  stall_seconds: 15
+
+threads: 1
+
+hydra:
+  launcher:
+    n_jobs: 2             # one job per core, one torch thread each (threads=1)
+  sweeper:
+    params:
+      augment: downsample,forward,dabi,noise,nearest
+  sweep:
+    dir: outputs/sweeps/table2_equal/${now:%Y-%m-%d_%H-%M-%S}
