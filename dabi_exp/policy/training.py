@@ -16,6 +16,7 @@ from .budget import apply_budget, plan_budget, pop_budget_keys
 from .checkpoint_rule import SaveAtSteps
 from .config import BiActConfig
 from .lightning_module import BiActLightningModule
+from .loggers import build_loggers
 from .metrics_logger import MetricsCSVLogger
 from .protocol import TrainingProtocol, write_training_record
 
@@ -102,6 +103,7 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
         trainer_kwargs.pop("progress_refresh_rate", None)
     logger = MetricsCSVLogger(run_dir / "metrics.csv", append=resume_from is not None,
                               resume_step=_checkpoint_step(resume_from) if resume_from else None)
+    logger = [logger, *build_loggers(cfg.get("logger"), run_dir)]  # metrics.csv first, then `logger:`
     trainer_cls = get_class(trainer_kwargs.pop("_target_", "lightning.pytorch.Trainer"))
     trainer_kwargs = apply_budget(budget, trainer_kwargs)
     trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
