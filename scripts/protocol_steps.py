@@ -8,6 +8,11 @@ and cached on first use, like the train app does), builds the method's training 
     python scripts/protocol_steps.py table2_act --methods downsample dabi
     python scripts/protocol_steps.py table2_quick --set trainer.budget=epochs trainer.epochs=100
 
+With ``--step-seconds`` and ``--trial-seconds`` (measured per job at the thread count you will
+run), it also prints each protocol's cost for ``--seeds`` seeds: optimizer steps and rollouts
+(the primary checkpoint plus every distinct ``eval.curve_steps`` point), in job-hours and in
+wall hours on ``--cores`` parallel one-thread jobs.
+
 Columns: items per epoch (frames, or (episode, copy) pairs with data.sampling=episodes), optimizer
 steps per epoch (last partial batch kept), optimizer steps of the whole budget, and the epochs
 those steps are -- over the method's own items, and over its frames.
@@ -21,12 +26,12 @@ from pathlib import Path
 
 import dabi_exp
 
-DEFAULT_METHODS = ["downsample", "forward", "dabi", "noise", "nearest"]
+DEFAULT_METHODS = ["downsample", "forward", "dabi", "noise", "nearest", "replay"]
 
 
 def conf_dir() -> Path:
     inside = Path(dabi_exp.__file__).resolve().parent / "conf"
-    return inside if inside.is_dir() else Path(dabi_exp.__file__).resolve().parents[1] / "conf"
+    return inside if (inside / "config.yaml").is_file() else Path(dabi_exp.__file__).resolve().parents[1] / "conf"
 
 
 def compose_cfg(overrides: list[str]):
@@ -52,6 +57,8 @@ def plan(cfg):
     from dabi_exp.source import prepare_recordings
 
     augmenter = check_config(cfg)
+    if not getattr(augmenter, "trains_policy", True):
+        return None, 0, 0  # the replay floor: rollouts only
     episodes = load_dataset(prepare_recordings(cfg.source, cfg.cache_dir))
     dm = DabiDataModule(episodes, augmenter, chunk_size=cfg.data.chunk_size, batch_size=cfg.data.batch_size,
                         val_fraction=cfg.data.val_fraction, split_seed=cfg.data.split_seed,
@@ -67,20 +74,58 @@ def main() -> None:
     ap.add_argument("experiments", nargs="*", default=["table2_act", "table2_equal"])
     ap.add_argument("--methods", nargs="+", default=DEFAULT_METHODS)
     ap.add_argument("--set", nargs="*", default=[], help="extra overrides for every experiment")
+    ap.add_argument("--seeds", type=int, default=6)
+    ap.add_argument("--step-seconds", type=float, help="measured seconds per optimizer step of one job")
+    ap.add_argument("--trial-seconds", type=float, help="measured seconds per evaluation rollout")
+    ap.add_argument("--cores", type=int, default=2, help="parallel one-thread jobs")
     args = ap.parse_args()
+    from omegaconf import OmegaConf
+    from hydra.errors import MissingConfigException
+
+    available = []
+    for m in args.methods:
+        try:
+            compose_cfg([f"augment={m}"])
+            available.append(m)
+        except MissingConfigException:
+            print(f"(augment={m} is not in this checkout's configs: skipped)")
     logging.basicConfig(level=logging.WARNING)
     head = (f"{'experiment':<14} {'method':<11} {'budget':<7} {'sampling':<9} {'split':<9} {'items/ep':>8} "
             f"{'steps/ep':>8} {'opt steps':>9} {'epochs':>8} {'frame-epochs':>12}")
     print(head)
     print("-" * len(head))
+    totals = {}
     for experiment in args.experiments:
-        for method in args.methods:
+        for method in available:
             cfg = compose_cfg([f"experiment={experiment}", f"augment={method}", *args.set])
             b, frame_epoch, frames = plan(cfg)
+            per_eval = len(cfg.eval.objects) * int(cfg.eval.trials)
+            steps_run, trials = 0, per_eval
+            if b is None:
+                print(f"{experiment:<14} {method:<11} {'-':<7} {'-':<9} {'-':<9} {'-':>8} {'-':>8} {0:>9} "
+                      f"{'-':>8} {'-':>12}")
+            if b is not None:
+                steps_run = b.planned_steps
+                curve = [s for s in OmegaConf.to_container(cfg.eval.curve_steps) if s <= b.planned_steps]
+                extra = [s for s in curve if s != b.planned_steps or cfg.eval.checkpoint != "last"]
+                trials = per_eval * (1 + len(set(extra)))
+            t = totals.setdefault(experiment, [0, 0])
+            t[0] += args.seeds * steps_run
+            t[1] += args.seeds * trials
+            if b is None:
+                continue
             epochs = b.planned_steps / b.steps_per_epoch
             print(f"{experiment:<14} {method:<11} {b.budget:<7} {b.sampling:<9} {str(cfg.data.split):<9} "
                   f"{b.epoch_items:>8} {b.steps_per_epoch:>8} {b.planned_steps:>9} {epochs:>8.1f} "
                   f"{b.planned_steps / frame_epoch:>12.2f}")
+    print()
+    for experiment, (steps, trials) in totals.items():
+        line = f"{experiment}: {args.seeds} seeds -> {steps} optimizer steps, {trials} rollouts"
+        if args.step_seconds and args.trial_seconds:
+            job_h = (steps * args.step_seconds + trials * args.trial_seconds) / 3600
+            line += (f" = {job_h:.1f} job-hours at {args.step_seconds} s/step and {args.trial_seconds} s/rollout"
+                     f" = {job_h / args.cores:.1f} h wall on {args.cores} parallel jobs")
+        print(line)
 
 
 if __name__ == "__main__":

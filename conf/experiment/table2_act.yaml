@@ -29,7 +29,7 @@ data:
 
 trainer:
   budget: epochs
-  epochs: 600
+  epochs: 800
   # ACT validates after every epoch: every method gets the same number of best-val chances
   val_check_interval: null
   check_val_every_n_epoch: 1

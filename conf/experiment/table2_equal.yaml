@@ -27,14 +27,14 @@ data:
 
 trainer:
   budget: steps
-  max_steps: 3000
+  max_steps: 4000
   val_check_interval: 1000
   log_every_n_steps: 10
   enable_progress_bar: false
 
 eval:
   checkpoint: last
-  curve_steps: [1000, 3000]
+  curve_steps: [2000, 4000]
   trials: 3               # 8 objects x 3 placements: spend on seeds, not trials
   max_seconds: 30
   stall_seconds: 15
