@@ -8,8 +8,8 @@ from typing import Any
 
 import lightning.pytorch as pl
 import torch
-from hydra.utils import get_class
 from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
+from lightning.fabric.utilities.exceptions import MisconfigurationException
 from omegaconf import DictConfig, OmegaConf
 
 from .budget import apply_budget, plan_budget, pop_budget_keys
@@ -26,18 +26,61 @@ LAST_CKPT = "last.ckpt"
 _RESERVED = ("callbacks", "logger", "default_root_dir", "enable_checkpointing")
 
 
+# Keys of the trainer group that train_policy consumes itself (never passed to the Trainer).
+OWN_KEYS = ("_target_", "progress_refresh_rate")
+DEFAULT_TRAINER = "lightning.pytorch.Trainer"
+
+
+def trainer_class(tc: dict) -> type:
+    """The Trainer class ``trainer._target_`` names, checked before anything is built."""
+    from dabi_exp.targets import resolve_target
+
+    return resolve_target({"_target_": tc.get("_target_", DEFAULT_TRAINER)}, pl.Trainer, "trainer")
+
+
+def _check_trainer_values(tc: dict, cls: type) -> None:
+    """Unknown keys and values the Trainer would reject late (or with a ZeroDivisionError)."""
+    import inspect
+
+    from dabi_exp.config_values import need_int, need_number, unknown_keys
+
+    params = inspect.signature(cls.__init__).parameters
+    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        msg = unknown_keys([k for k in tc if k not in OWN_KEYS], [p for p in params if p != "self"], "trainer")
+        if msg:
+            raise ValueError(msg)
+    vci = tc.get("val_check_interval")
+    if vci is not None:
+        if isinstance(vci, float) and not vci.is_integer():
+            need_number(vci, "trainer.val_check_interval", 0.0, 1.0, low_open=True)
+        else:
+            need_int(int(vci) if isinstance(vci, float) else vci, "trainer.val_check_interval", 1)
+    for key, minimum in (("check_val_every_n_epoch", 1), ("max_epochs", -1), ("log_every_n_steps", 1),
+                         ("accumulate_grad_batches", 1), ("num_sanity_val_steps", -1), ("min_steps", 0)):
+        if tc.get(key) is not None:
+            need_int(tc[key], f"trainer.{key}", minimum)
+    for key in ("limit_train_batches", "limit_val_batches"):
+        value = tc.get(key)
+        if value is not None and not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+            need_number(value, f"trainer.{key}", 0.0, 1.0)
+    need_number(tc.get("gradient_clip_val"), "trainer.gradient_clip_val", 0.0, allow_none=True)
+    if tc.get("progress_refresh_rate") is not None:
+        need_int(tc["progress_refresh_rate"], "trainer.progress_refresh_rate", 0)
+
+
 def validate_trainer_cfg(trainer_cfg: DictConfig | dict) -> dict[str, Any]:
     tc = OmegaConf.to_container(trainer_cfg, resolve=True) if isinstance(trainer_cfg, DictConfig) else dict(trainer_cfg)
     for key in _RESERVED:
         if key in tc:
             raise ValueError(f"trainer.{key} is set by train_policy; remove it from the trainer config")
-    if pop_budget_keys(tc).budget == "epochs":  # budget/epochs are ours, not Trainer arguments
-        return tc
-    max_steps = tc.get("max_steps", -1)
-    if not isinstance(max_steps, int) or isinstance(max_steps, bool) or max_steps == 0 or max_steps < -1:
-        raise ValueError(f"trainer.max_steps must be a positive integer (or -1 with max_epochs), got {max_steps!r}")
-    if max_steps == -1 and tc.get("max_epochs") in (None, -1):
-        raise ValueError("trainer.max_steps is -1 and trainer.max_epochs is unset: training would never stop")
+    # budget/epochs are ours, not Trainer arguments; with budget=epochs they set max_steps/max_epochs
+    if pop_budget_keys(tc).budget == "steps":
+        max_steps = tc.get("max_steps", -1)
+        if not isinstance(max_steps, int) or isinstance(max_steps, bool) or max_steps == 0 or max_steps < -1:
+            raise ValueError(f"trainer.max_steps must be a positive integer (or -1 with max_epochs), got {max_steps!r}")
+        if max_steps == -1 and tc.get("max_epochs") in (None, -1):
+            raise ValueError("trainer.max_steps is -1 and trainer.max_epochs is unset: training would never stop")
+    _check_trainer_values(tc, trainer_class(tc))
     return tc
 
 
@@ -104,9 +147,13 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     logger = MetricsCSVLogger(run_dir / "metrics.csv", append=resume_from is not None,
                               resume_step=_checkpoint_step(resume_from) if resume_from else None)
     logger = [logger, *build_loggers(cfg.get("logger"), run_dir)]  # metrics.csv first, then `logger:`
-    trainer_cls = get_class(trainer_kwargs.pop("_target_", "lightning.pytorch.Trainer"))
+    trainer_cls = trainer_class(trainer_kwargs)
+    trainer_kwargs.pop("_target_", None)
     trainer_kwargs = apply_budget(budget, trainer_kwargs)
-    trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
+    try:
+        trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
+    except (TypeError, ValueError, MisconfigurationException) as e:  # e.g. accelerator=gpu without one
+        raise ValueError(f"trainer: {type(e).__name__}: {e}") from None
     loader = datamodule.train_dataloader()
     items = len(loader.sampler) if hasattr(loader.sampler, "__len__") else len(loader.dataset)
     budget = plan_budget(budget, items, sampling=str(getattr(datamodule, "sampling", "frames")),
@@ -114,10 +161,12 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     log.info("Budget: %s", budget.describe())
     protocol.check_against(budget, has_val)  # ValueError before any step: rule vs budget
     module.lr_schedule = (protocol.schedule, budget.planned_steps)
-    trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume_from) if resume_from else None)
+    # weights_only: a checkpoint is code under full unpickling; ours hold tensors + plain containers
+    trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume_from) if resume_from else None,
+                weights_only=True)
     # ModelCheckpoint saves last.ckpt at validation / epoch ends; max_steps can stop between them.
     # Save the final state explicitly so last.ckpt is always the trained policy (all ranks call).
-    trainer.save_checkpoint(str(last))
+    trainer.save_checkpoint(str(last), weights_only=False)  # full state: resumable
     if trainer.is_global_zero:
         write_training_record(run_dir, protocol.record(trainer, budget, callbacks, last))
     return last
