@@ -33,7 +33,7 @@ def test_budget_curve_and_best_val_from_one_run_each(tmp_path):
     assert primary["training"]["optimizer_steps"] == 6 and primary["curve"] is False
     for step in (3, 6):
         point = json.loads((equal / f"eval/step_{step}/results.json").read_text())
-        assert point["checkpoint_step"] == step and point["steps"] == 6 and point["curve"] is True
+        assert point["checkpoint_step"] == step and point["steps"] == step and point["curve"] is True
     assert (equal / "checkpoints/step_3.ckpt").is_file()
     resolved = yaml.safe_load((equal / "config_resolved.yaml").read_text())
     assert resolved["training_run"]["optimizer_steps"] == 6 and resolved["trainer"]["budget"] == "steps"

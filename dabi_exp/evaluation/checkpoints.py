@@ -5,8 +5,8 @@
 
 Every results.json gets the protocol fields (added to the schema, nothing removed):
 ``checkpoint_rule`` (the configured rule), ``checkpoint_selected_by`` (last | best_val | step),
-``checkpoint_step`` (optimizer steps of the evaluated weights), ``steps`` (optimizer steps the
-training run performed in all; the report's budget curve reads both), ``curve``
+``checkpoint_step`` and ``steps`` (both the optimizer steps behind the evaluated weights; the
+run's total is ``training.optimizer_steps``), ``curve``
 (true for budget-curve points), and ``training`` (budget, planned and actual optimizer steps,
 epochs run, schedule; see ``dabi_exp.policy.protocol``). A curve point at the last step reuses the
 primary's rollouts when the primary is that same checkpoint.
@@ -34,7 +34,7 @@ def curve_dir(eval_dir: Path, step: int) -> Path:
 def protocol_fields(record: dict, selected: Selected, curve: bool) -> dict:
     training = {k: record[k] for k in ("budget", "optimizer_steps", "epochs_run", "epochs_equivalent", "schedule") if k in record}
     fields = {"checkpoint_rule": record.get("checkpoint_rule", "last"), "checkpoint_selected_by": selected.rule,
-              "checkpoint_step": selected.step, "steps": int(record["optimizer_steps"]), "curve": curve, "training": training}
+              "checkpoint_step": selected.step, "steps": selected.step, "curve": curve, "training": training}
     if selected.val_loss is not None:
         fields["checkpoint_val_loss"] = selected.val_loss
     return fields
