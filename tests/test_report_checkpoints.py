@@ -21,11 +21,11 @@ def run_with_checkpoints(root, method, seed, by_step: dict[int, int], final_step
     """Primary eval/results.json at ``final_step``; eval/step_N/results.json for the others."""
     job = make_job(root, f"{method}_s{seed}", [f"augment={method}", f"seed={seed}"],
                    data(method, seed, by_step[final_step], checkpoint_step=final_step,
-                        steps=final_step))
+                        steps=final_step, curve=False))
     for step, k in by_step.items():
         if step != final_step:
-            write_results(data(method, seed, k, checkpoint_step=step, steps=final_step),
-                          job / "eval" / f"step_{step:06d}" / "results.json")
+            write_results(data(method, seed, k, checkpoint_step=step, steps=step, curve=True),
+                          job / "eval" / f"step_{step}" / "results.json")
     return job
 
 
@@ -51,7 +51,9 @@ def test_primary_endpoint_only_in_tables_every_checkpoint_on_the_curve(tmp_path)
         ("downsample", "100", "2", "25"), ("downsample", "300", "2", "12.5"),
         ("dabi", "100", "2", "0"), ("dabi", "200", "2", "50"), ("dabi", "300", "2", "100"),
     ]
-    assert "| 300 |" in format_markdown(col)  # optimizer steps per method in the summary
+    md = format_markdown(col)
+    assert "| 300 |" in md  # optimizer steps per method in the summary
+    assert "| dabi | 100 | 0: 0, 1: 0 | 0 | 0–0 |" in md and "|  | 300 | 0: 100, 1: 100 | 100 |" in md
 
 
 def test_no_curve_without_several_steps(tmp_path):
@@ -62,6 +64,7 @@ def test_no_curve_without_several_steps(tmp_path):
     assert not has_budget_curve(col.checkpoints)
     paths = write_tables(col, tmp_path / "out")
     assert "budget_png" not in paths and not (tmp_path / "out" / "budget_curve.png").exists()
+    assert "Budget curve" not in paths["md"].read_text()
 
 
 @pytest.mark.parametrize("bad, message", [
@@ -73,7 +76,7 @@ def test_no_curve_without_several_steps(tmp_path):
 ])
 def test_bad_checkpoint_results_are_named_and_left_off(tmp_path, bad, message):
     job = run_with_checkpoints(tmp_path, "dabi", 0, {100: 1, 200: 2, 300: 3}, 300)
-    path = job / "eval" / "step_000100" / "results.json"
+    path = job / "eval" / "step_100" / "results.json"
     d = data("dabi", 0, 1, checkpoint_step=100)
     bad(d)
     write_results(d, path)
@@ -95,7 +98,7 @@ def test_invalid_primary_step_field_is_named_but_the_run_still_tabled(tmp_path):
 def test_a_copy_of_the_primary_at_its_step_is_no_problem(tmp_path):
     job = run_with_checkpoints(tmp_path, "dabi", 0, {100: 1, 300: 3}, 300)
     write_results(data("dabi", 0, 3, checkpoint_step=300, steps=300),
-                  job / "eval" / "step_000300" / "results.json")
+                  job / "eval" / "step_300" / "results.json")
     col = collect([job])
     assert not col.problems
     assert [(p.step, p.primary) for p in col.checkpoints] == [(100, False), (300, True)]

@@ -12,10 +12,12 @@ Layout of a run dir (the primary endpoint is never ambiguous)::
 Top-level results.json fields read here (optional; integers >= 0):
 
 - ``checkpoint_step``: the optimizer step whose weights were evaluated;
-- ``steps``: the optimizer steps the training run performed in all.
+- ``steps``: the optimizer steps behind the evaluated weights (the protocol writes it equal to
+  ``checkpoint_step``; the run's total is ``training.optimizer_steps``).
 
-A curve point's x is ``checkpoint_step``; the primary results without it fall back to ``steps``
-(the run evaluated only its last checkpoint). Results with neither give no curve point.
+A curve point's x is ``checkpoint_step``; the primary results without it fall back to ``steps``.
+Results with neither give no curve point. A checkpoint's results that repeat the primary's step
+with the same numbers (a copy written for the curve) are no problem.
 """
 
 from __future__ import annotations

@@ -100,7 +100,8 @@ def _p_text(p: float) -> str:
 
 
 def _optimizer_steps(col: Collection, method: str) -> str:
-    """Optimizer steps the method's runs trained (results.json ``steps``), as a value or range."""
+    """Optimizer steps behind the method's evaluated weights (results.json ``steps``), as a value
+    or a range over its seeds."""
     values = []
     for run in col.runs:
         if run.method == method:
@@ -122,7 +123,7 @@ SEED_SUMMARY_NOTE = (
     f"{N_BOOTSTRAP} resamples, seeded), {DASH} with one seed. With few seeds (under about 5) the "
     "bootstrap interval is too narrow: read it with the per-seed totals. The pooled Wilson "
     "interval treats every trial of every seed as independent, so it is a within-seed figure "
-    "that ignores the seed-to-seed spread. Steps = optimizer steps trained (results.json). "
+    "that ignores the seed-to-seed spread. Steps = optimizer steps behind the evaluated weights (results.json steps). "
     "Numbers as in summary.csv."
 )
 COMPARISONS_NOTE = (
@@ -167,6 +168,26 @@ def _comparisons_markdown(col: Collection) -> list[str]:
             f"{DASH if math.isnan(c.diff) else _num(c.diff)} | {_ci(c.ci_low, c.ci_high, ' to ')} | "
             f"{p} | {_p_text(c.p_holm)} |"
         )
+    return out
+
+
+BUDGET_NOTE = (
+    "Every evaluated checkpoint of each run (eval/results.json and eval/<name>/results.json); "
+    "numbers as in summary.csv, per step. Plot: budget_curve.png; numbers: budget_curve.csv."
+)
+
+
+def _budget_markdown(col: Collection) -> list[str]:
+    if not has_budget_curve(col.checkpoints):
+        return []
+    out = ["", "### Budget curve (full-task success by optimizer steps of the evaluated checkpoint)", "",
+           BUDGET_NOTE, "",
+           "| Method | Step | Per-seed total [%] (seed: total) | Total [%] | 95% CI over seeds [%] |",
+           "|---|---:|---|---:|---:|"]
+    for method, rows in budget_curves(col.checkpoints, col.methods).items():
+        for i, (step, ms) in enumerate(rows):
+            out.append(f"| {method if i == 0 else ''} | {step} | {_per_seed(ms)} | {_num(ms.total)} | "
+                       f"{_ci(ms.ci_low, ms.ci_high)} |")
     return out
 
 
@@ -215,6 +236,7 @@ def format_markdown(collection: Collection, title: str = "Table II — Put-in-Dr
                                               *cells, str(g.trials)]) + " |")
         out += _seed_summary_markdown(col)
         out += _comparisons_markdown(col)
+        out += _budget_markdown(col)
     out += ["", "### Failed or missing jobs, errored trials", ""]
     if col.problems:
         out += [f"- {p}" for p in col.problems]

@@ -12,8 +12,8 @@ Extra fields anywhere are kept (e.g. per-trial ``reason``, ``steps``, ``duration
 are cumulative as in the paper's Table II: a stage counts only if every earlier stage did.
 
 Optional top-level fields read by the report (:mod:`dabi_exp.report.checkpoints`): ``steps``
-(optimizer steps the training run performed) and ``checkpoint_step`` (the optimizer step of the
-evaluated weights). ``eval/results.json`` is the primary endpoint; further checkpoints of the
+and ``checkpoint_step`` (optimizer steps behind the evaluated weights; the run's total is
+``training.optimizer_steps``). ``eval/results.json`` is the primary endpoint; further checkpoints of the
 same run live in ``eval/<name>/results.json`` and feed only the budget curve.
 """
 
