@@ -11,6 +11,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from lightning.fabric.utilities.exceptions import MisconfigurationException
 from omegaconf import DictConfig, OmegaConf
 
+from .checkpoints import AtomicCheckpointIO, clean_leftovers, pick_resume_checkpoint
 from .config import BiActConfig
 from .lightning_module import BiActLightningModule
 from .loggers import build_loggers
@@ -114,7 +115,9 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
 
     ckpt_dir = run_dir / "checkpoints"
     last = ckpt_dir / LAST_CKPT
-    resume_from = last if (resume and last.is_file()) else None
+    clean_leftovers(ckpt_dir)
+    # the newest intact checkpoint (last.ckpt unless a kill tore it), never a raw EOFError
+    resume_from = pick_resume_checkpoint(ckpt_dir, LAST_CKPT) if resume else None
     callbacks: list = []
     if has_val:
         callbacks.append(ModelCheckpoint(dirpath=ckpt_dir, filename="best-{step}", monitor="val/loss",
@@ -136,6 +139,9 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     logger = [logger, *build_loggers(cfg.get("logger"), run_dir)]  # metrics.csv first, then `logger:`
     trainer_cls = trainer_class(trainer_kwargs)
     trainer_kwargs.pop("_target_", None)
+    # every checkpoint save is atomic in checkpoints/ itself (not via $TMPDIR)
+    plugins = trainer_kwargs.pop("plugins", None) or []
+    trainer_kwargs["plugins"] = [AtomicCheckpointIO(), *(plugins if isinstance(plugins, list) else [plugins])]
     try:
         trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
     except (TypeError, ValueError, MisconfigurationException) as e:  # e.g. accelerator=gpu without one

@@ -1,0 +1,98 @@
+"""Checkpoints survive kills: atomic saves in the checkpoint dir, verified resume with fallback."""
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+import torch
+
+from dabi_exp.policy import train_policy
+from dabi_exp.policy.checkpoints import (
+    TMP_PREFIX,
+    atomic_torch_save,
+    checkpoint_problem,
+    clean_leftovers,
+    pick_resume_checkpoint,
+)
+from dabi_exp.policy.synthetic import SyntheticDataModule
+
+from test_policy_training import make_cfg
+
+
+def test_a_failed_save_keeps_the_old_file_and_leaves_no_temp(tmp_path, monkeypatch):
+    path = tmp_path / "last.ckpt"
+    atomic_torch_save({"v": torch.ones(3)}, path)
+
+    def torn(obj, f):
+        f.write(b"partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(torch, "save", torn)
+    with pytest.raises(OSError, match="disk full"):
+        atomic_torch_save({"v": torch.zeros(3)}, path)
+    monkeypatch.undo()
+    assert torch.equal(torch.load(path, weights_only=True)["v"], torch.ones(3))
+    assert [p.name for p in tmp_path.iterdir()] == ["last.ckpt"]
+
+
+def test_torn_last_ckpt_resumes_from_the_newest_intact_one(tmp_path, caplog):
+    run = tmp_path / "run"
+    train_policy(make_cfg(max_steps=6), SyntheticDataModule(), run)  # val every 3 -> best-*.ckpt
+    ckpts = run / "checkpoints"
+    best = sorted(ckpts.glob("best-*.ckpt"))
+    assert best and checkpoint_problem(best[0]) is None
+    (ckpts / "last.ckpt").write_bytes(b"")  # what a kill during a cross-FS copy leaves
+    (ckpts / f"{TMP_PREFIX}last.ckpt.x.tmp").write_bytes(b"half")  # an interrupted save's temp
+    with caplog.at_level(logging.WARNING):
+        last = train_policy(make_cfg(max_steps=9), SyntheticDataModule(), run, resume=True)
+    assert "last.ckpt: empty file (0 bytes)" in caplog.text
+    assert f"resuming from the newest intact checkpoint {best[-1]}" in caplog.text
+    assert torch.load(last, weights_only=True)["global_step"] == 9
+    assert not list(ckpts.glob(f"{TMP_PREFIX}*"))
+
+
+def test_no_intact_checkpoint_starts_over_and_says_so(tmp_path, caplog):
+    ckpts = tmp_path / "checkpoints"
+    ckpts.mkdir()
+    (ckpts / "last.ckpt").write_bytes(b"\x80\x02garbage")
+    with caplog.at_level(logging.WARNING):
+        assert pick_resume_checkpoint(ckpts) is None
+    assert "no intact checkpoint" in caplog.text and "unreadable" in caplog.text
+
+
+def test_clean_leftovers_only_touches_temp_files(tmp_path):
+    (tmp_path / "last.ckpt").write_bytes(b"x")
+    (tmp_path / f"{TMP_PREFIX}last.ckpt.abc.tmp").write_bytes(b"y")
+    assert [p.name for p in clean_leftovers(tmp_path)] == [f"{TMP_PREFIX}last.ckpt.abc.tmp"]
+    assert [p.name for p in tmp_path.iterdir()] == ["last.ckpt"]
+
+
+@pytest.mark.slow
+def test_kill_during_save_leaves_an_intact_checkpoint(tmp_path):
+    # a writer saving a large checkpoint over and over, SIGKILLed mid-way
+    path = tmp_path / "last.ckpt"
+    code = textwrap.dedent(f"""
+        import torch
+        from dabi_exp.policy.checkpoints import atomic_torch_save
+        big = torch.randn(40_000_000)
+        i = 0
+        while True:
+            i += 1
+            atomic_torch_save({{"global_step": i, "state_dict": {{"w": big}}, "loops": {{}}, "optimizer_states": []}},
+                              {str(path)!r})
+            print(i, flush=True)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                            env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert proc.stdout.readline().strip() == "1"  # one complete save
+    time.sleep(0.3)  # into the next save
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert checkpoint_problem(path) is None
+    clean_leftovers(tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["last.ckpt"]
