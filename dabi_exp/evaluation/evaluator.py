@@ -55,7 +55,11 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
     video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
     objects = list(eval_cfg.objects)
     trials = int(eval_cfg.trials)
-    results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint), "objects": []}
+    from dabi_exp.provenance import provenance
+
+    results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint), "objects": [],
+               # evaluation's code/torch/threads, and training's as stored in the checkpoint
+               "provenance": {**provenance(), "training": policy.provenance}}
     latencies: list[float] = []
     t0 = time.perf_counter()
     errored = 0

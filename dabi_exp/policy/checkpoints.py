@@ -15,6 +15,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import lightning.pytorch as pl
 import torch
 from lightning.fabric.plugins.io.torch_io import TorchCheckpointIO
 
@@ -65,6 +66,15 @@ class AtomicCheckpointIO(TorchCheckpointIO):
         if storage_options is not None:
             raise TypeError("AtomicCheckpointIO does not take storage_options")
         atomic_torch_save(checkpoint, path)
+
+
+class ProvenanceCallback(pl.Callback):
+    """Store what trained the weights (code/torch version, thread count) in every checkpoint."""
+
+    def on_save_checkpoint(self, trainer, pl_module, checkpoint: dict[str, Any]) -> None:
+        from dabi_exp.provenance import provenance
+
+        checkpoint["provenance"] = provenance()
 
 
 def clean_leftovers(ckpt_dir: str | Path) -> list[Path]:

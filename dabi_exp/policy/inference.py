@@ -24,6 +24,7 @@ class BiActPolicy:
         self.image_shape: tuple[int, int] = tuple(module.image_shape)
         self.chunk_size: int = module.cfg.chunk_size
         self.config = module.cfg
+        self.provenance: dict | None = None
 
     def _images_tensor(self, images) -> torch.Tensor:
         if isinstance(images, Mapping):
@@ -73,7 +74,9 @@ def load_policy(checkpoint_path: str | Path, device: str | torch.device = "cpu")
         module.load_state_dict(ckpt["state_dict"], strict=True)
     except (KeyError, RuntimeError, ValueError) as exc:
         raise ValueError(f"{path} does not match the Bi-ACT model it describes: {exc}") from exc
-    return BiActPolicy(module, device=device)
+    policy = BiActPolicy(module, device=device)
+    policy.provenance = ckpt.get("provenance")  # what trained it (None for older checkpoints)
+    return policy
 
 
 class TemporalEnsembler:

@@ -11,7 +11,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from lightning.fabric.utilities.exceptions import MisconfigurationException
 from omegaconf import DictConfig, OmegaConf
 
-from .checkpoints import AtomicCheckpointIO, clean_leftovers, pick_resume_checkpoint
+from .checkpoints import AtomicCheckpointIO, ProvenanceCallback, clean_leftovers, pick_resume_checkpoint
 from .config import BiActConfig
 from .lightning_module import BiActLightningModule
 from .loggers import build_loggers
@@ -118,7 +118,7 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     clean_leftovers(ckpt_dir)
     # the newest intact checkpoint (last.ckpt unless a kill tore it), never a raw EOFError
     resume_from = pick_resume_checkpoint(ckpt_dir, LAST_CKPT) if resume else None
-    callbacks: list = []
+    callbacks: list = [ProvenanceCallback()]
     if has_val:
         callbacks.append(ModelCheckpoint(dirpath=ckpt_dir, filename="best-{step}", monitor="val/loss",
                                          mode="min", save_top_k=1, save_last=True, auto_insert_metric_name=False))
