@@ -24,8 +24,11 @@ cache_dir: ${oc.env:DABI_CACHE,${hydra:runtime.cwd}/outputs/cache}
 # torch threads of this job; auto = the machine's cores shared by the launcher's parallel jobs.
 threads: auto
 
-# Resume training from <run dir>/checkpoints/last.ckpt when it exists.
-resume: false
+# A run dir that already holds a run (e.g. a rerun with the same hydra.sweep.dir): auto/true skip
+# it when eval/results.json exists for this config, resume from its newest intact checkpoint
+# otherwise, and refuse a dir whose config_resolved.yaml differs in what defines the experiment
+# (naming the keys); false trains from scratch over it.
+resume: auto
 
 data:
   chunk_size: ${model.chunk_size}

@@ -12,7 +12,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from dabi_exp.augment import Augmenter
-from dabi_exp.recording import load_dataset
+from dabi_exp.recording import RecordingError, load_dataset
 from dabi_exp.atomic_io import atomic_write_text
 from dabi_exp.source import prepare_recordings, source_kind
 from dabi_exp.targets import instantiate_checked
@@ -41,8 +41,11 @@ def check_config(cfg: DictConfig) -> Augmenter:
 
     from dabi_exp.config_values import check_seed, check_threads
 
+    from dabi_exp.run_state import resume_mode
+
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
+    resume_mode(cfg.get("resume", "auto"))
     kind = source_kind(cfg.source)
     augmenter = build_augmenter(cfg.augment)
     if kind == "sim" and cfg.augment.get("ratio", "auto") == "auto":
@@ -70,27 +73,45 @@ def route_lightning_logs_through_hydra() -> None:
             logger.propagate = True
 
 
-def run_pipeline(cfg: DictConfig, run_dir: str | Path) -> dict | None:
-    """Run one job of the study in ``run_dir``; returns the evaluation results (None if skipped)."""
+def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None = None) -> dict | None:
+    """Run one job of the study in ``run_dir``; returns the evaluation results (None if skipped).
+    ``parallel_jobs``: jobs sharing the machine (default: the running Hydra launcher's n_jobs)."""
     import torch
 
     from dabi_exp.data import DabiDataModule
     from dabi_exp.policy.training import train_policy
     from dabi_exp.threads import job_threads, launcher_jobs
 
+    from dabi_exp.run_state import RESUME, SKIP, plan_run
+
     run_dir = Path(run_dir)
     route_lightning_logs_through_hydra()
     augmenter = check_config(cfg)
-    torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
+    plan = plan_run(cfg, run_dir)  # ValueError naming the keys when run_dir holds another experiment
+    if plan == SKIP:
+        from dabi_exp.report import run_table
+        from dabi_exp.report.results import RESULTS_RELPATH, load_results
+
+        log.info("%s already holds %s for this config: skipping (resume=false trains again)",
+                 run_dir, RESULTS_RELPATH)
+        print(run_table(run_dir))
+        return load_results(run_dir / RESULTS_RELPATH)
+    torch.set_num_threads(job_threads(cfg.get("threads", "auto"),
+                                      parallel_jobs if parallel_jobs is not None else launcher_jobs()))
     write_resolved_config(cfg, run_dir)
     root = prepare_recordings(cfg.source, cfg.cache_dir)
-    episodes = load_dataset(root, progress=True)
+    try:
+        episodes = load_dataset(root, progress=True)
+    except RecordingError as e:
+        if source_kind(cfg.source) != "sim":
+            raise
+        raise RecordingError(f"{e} (generated recordings: delete {root} to record them again)") from None
     datamodule = DabiDataModule(episodes, augmenter, chunk_size=cfg.data.chunk_size,
                                 batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
                                 split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers)
     datamodule.setup()  # plan errors (e.g. a non-integer ratio) surface before training
     log.info("Method %s: %s", cfg.method, datamodule.train_dataset.describe())
-    checkpoint = train_policy(cfg, datamodule, run_dir, resume=bool(cfg.resume))
+    checkpoint = train_policy(cfg, datamodule, run_dir, resume=plan == RESUME)
     if not cfg.eval.enabled:
         log.info("eval.enabled=false: skipping evaluation")
         return None

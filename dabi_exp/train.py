@@ -21,8 +21,18 @@ log = logging.getLogger(__name__)
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    hc = HydraConfig.get()
     try:
-        run_pipeline(cfg, HydraConfig.get().runtime.output_dir)
+        if hc.mode.name == "MULTIRUN":  # a killed job must fail alone (see dabi_exp.job_process)
+            from omegaconf import OmegaConf
+
+            from dabi_exp.job_process import run_job_process
+            from dabi_exp.threads import launcher_jobs
+
+            run_job_process(cfg, hc.runtime.output_dir, launcher_jobs(),
+                            OmegaConf.select(hc, "job_logging.handlers.file.filename"))
+        else:
+            run_pipeline(cfg, hc.runtime.output_dir)
     except (RecordingError, ValueError) as e:
         # a config or data error: say what is wrong, no traceback (in a sweep, Hydra records the
         # failed job and goes on with the others)

@@ -23,12 +23,13 @@ def cache_dir(tmp_path_factory):
     return tmp_path_factory.mktemp("cache")  # the demos are recorded once for both sweeps
 
 
-def run_sweep(sweep_dir, cache_dir, *overrides, env_extra=None):
+def run_sweep(sweep_dir, cache_dir, *overrides, env_extra=None, check=True):
     env = {**os.environ, "DABI_CACHE": str(cache_dir), **(env_extra or {})}
     cmd = [sys.executable, "-m", "dabi_exp.train", "-m", "experiment=table2_smoke",
            f"hydra.sweep.dir={sweep_dir}", *overrides]
     proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    if check:
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return proc
 
 

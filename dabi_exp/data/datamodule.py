@@ -21,7 +21,12 @@ def split_episodes(n: int, val_fraction: float, seed: int) -> tuple[list[int], l
     """Hold out ``round(n * val_fraction)`` whole episodes (at least 1 when asked, never all)."""
     if not 0 <= val_fraction < 1:
         raise ValueError(f"data.val_fraction must be in [0, 1), got {val_fraction}")
-    if val_fraction == 0 or n < 2:
+    if val_fraction == 0:
+        return list(range(n)), []
+    if n < 2:  # never silently: the user asked for a validation set
+        log.warning("data.val_fraction=%g but the dataset has %d episode(s): too few to hold one out, "
+                    "so there is no validation set (best-* checkpoints and val/loss are skipped)",
+                    val_fraction, n)
         return list(range(n)), []
     n_val = min(max(1, round(n * val_fraction)), n - 1)
     order = np.random.default_rng(seed).permutation(n)  # its own seed: the split never moves with `seed`

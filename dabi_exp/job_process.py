@@ -1,0 +1,99 @@
+"""Run one sweep job in its own process, so that a job the OOM killer takes down fails alone.
+
+joblib's loky pool treats a worker killed by a signal as a broken pool: it raises
+``TerminatedWorkerError`` in every healthy job too and the sweep ends without a table. Each
+multirun job therefore runs the pipeline in a child process (a plain ``subprocess``: launcher
+workers may be daemonic, and a fresh interpreter is fork-safe with OpenMP). The launcher's worker
+only waits: a child that dies by a signal becomes an ordinary failed job with a message in the
+job's own log, the other jobs go on, and the table callback still writes the sweep's tables. A
+child's own exception is logged, with its traceback, in the job's log file as well.
+
+    python -m dabi_exp.job_process CONFIG.yaml RUN_DIR PARALLEL_JOBS LOG_FILE ERROR_FILE
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+log = logging.getLogger(__name__)
+
+LOG_FORMAT = "[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"  # Hydra's job-log format
+
+
+class JobFailed(RuntimeError):
+    """The job's process failed or was killed; the message says how and where its log is."""
+
+
+def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None,
+                    log_file: str | Path | None) -> None:
+    """Run :func:`dabi_exp.pipeline.run_pipeline` for ``cfg`` in a child process and wait."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    cfg_file = run_dir / ".job_config.yaml"
+    err_file = run_dir / ".job_error.txt"
+    err_file.unlink(missing_ok=True)
+    # resolved here: ${hydra:...} interpolations need this process's HydraConfig
+    cfg_file.write_text(OmegaConf.to_yaml(cfg, resolve=True), encoding="utf-8")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+    cmd = [sys.executable, "-m", "dabi_exp.job_process", str(cfg_file), str(run_dir),
+           str(parallel_jobs or 0), str(log_file or ""), str(err_file)]
+    proc = subprocess.Popen(cmd, env=env)
+    try:
+        code = proc.wait()
+    except BaseException:  # the launcher is being stopped: take the job down with it
+        proc.kill()
+        proc.wait()
+        raise
+    where = f"; its log: {log_file}" if log_file else ""
+    if code < 0:
+        name = signal.Signals(-code).name if -code in signal.Signals._value2member_map_ else str(-code)
+        msg = (f"job process {proc.pid} was killed by {name}"
+               f"{' (out of memory?)' if name == 'SIGKILL' else ''}; rerun the sweep with the same "
+               f"hydra.sweep.dir to resume it from its checkpoint")
+        log.error("%s", msg)
+        raise JobFailed(msg + where)
+    if code != 0:
+        detail = err_file.read_text(encoding="utf-8").strip() if err_file.is_file() else f"exit code {code}"
+        raise JobFailed(detail + where)
+    cfg_file.unlink(missing_ok=True)
+
+
+def _child(cfg_file: str, run_dir: str, parallel_jobs: str, log_file: str, err_file: str) -> int:
+    root = logging.getLogger()
+    root.setLevel(logging.INFO)
+    fmt = logging.Formatter(LOG_FORMAT)
+    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stdout)]
+    if log_file:
+        handlers.append(logging.FileHandler(log_file, mode="a", encoding="utf-8"))
+    for h in handlers:
+        h.setFormatter(fmt)
+        root.addHandler(h)
+    from dabi_exp.pipeline import run_pipeline
+    from dabi_exp.recording import RecordingError
+
+    def fail(msg: str) -> None:
+        Path(err_file).write_text(msg + "\n", encoding="utf-8")
+
+    try:
+        cfg = OmegaConf.load(cfg_file)
+        run_pipeline(cfg, run_dir, parallel_jobs=int(parallel_jobs) or None)
+    except (RecordingError, ValueError) as e:  # a config or data error: the message says it all
+        log.error("%s", e)
+        fail(f"{type(e).__name__}: {e}")
+        return 2
+    except BaseException as e:  # noqa: BLE001 - a bug: the traceback goes into the job's log
+        log.exception("job failed")
+        fail(f"{type(e).__name__}: {e}")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_child(*sys.argv[1:6]))

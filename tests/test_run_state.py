@@ -1,0 +1,69 @@
+"""A run dir that already holds a run: skipped, resumed or refused (naming the keys)."""
+
+import json
+
+import pytest
+from omegaconf import OmegaConf
+
+from dabi_exp.pipeline import write_resolved_config
+from dabi_exp.run_state import FRESH, RESUME, SKIP, config_differences, plan_run
+
+from test_configs import make_cfg
+
+
+def _job(overrides=()):
+    cfg = make_cfg(["augment=dabi", *overrides])
+    OmegaConf.update(cfg, "cache_dir", "/tmp/cache")  # ${hydra:runtime.cwd} needs a running app
+    cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
+    del cfg["hydra"]
+    cfg.method = "dabi" if "augment=forward" not in overrides else "forward"
+    return cfg
+
+
+def _finish(run):
+    (run / "eval").mkdir(parents=True)
+    (run / "eval" / "results.json").write_text(json.dumps({"method": "dabi", "seed": 0, "objects": []}))
+
+
+def test_an_empty_dir_starts_fresh(tmp_path):
+    assert plan_run(_job(), tmp_path) == FRESH
+
+
+def test_same_config_with_results_is_skipped_and_without_is_resumed(tmp_path):
+    write_resolved_config(_job(), tmp_path)
+    assert plan_run(_job(), tmp_path) == RESUME
+    _finish(tmp_path)
+    assert plan_run(_job(), tmp_path) == SKIP
+    assert plan_run(_job(["threads=1", "data.num_workers=0"]), tmp_path) == SKIP  # how, not what
+
+
+def test_longer_training_or_other_eval_resumes_instead_of_skipping(tmp_path):
+    write_resolved_config(_job(), tmp_path)
+    _finish(tmp_path)
+    assert plan_run(_job(["trainer.max_steps=4000"]), tmp_path) == RESUME
+    assert plan_run(_job(["eval.trials=2"]), tmp_path) == RESUME
+
+
+def test_resume_with_another_method_is_refused_naming_the_keys(tmp_path):
+    write_resolved_config(_job(), tmp_path)
+    with pytest.raises(ValueError, match=r"holds another experiment: .*augment._target_: "
+                                         r"'dabi_exp.augment.Dabi' -> 'dabi_exp.augment.Forward'.*method: 'dabi' -> 'forward'"):
+        plan_run(_job(["augment=forward", "resume=true"]), tmp_path)
+    with pytest.raises(ValueError, match=r"seed: 0 -> 3"):
+        plan_run(_job(["seed=3"]), tmp_path)
+
+
+def test_resume_false_always_starts_fresh(tmp_path):
+    write_resolved_config(_job(), tmp_path)
+    _finish(tmp_path)
+    assert plan_run(_job(["resume=false", "seed=3"]), tmp_path) == FRESH
+
+
+def test_bad_resume_value_names_the_key(tmp_path):
+    with pytest.raises(ValueError, match="resume must be auto, true or false, got 'maybe'"):
+        plan_run(_job(["resume=maybe"]), tmp_path)
+
+
+def test_differences_name_added_and_removed_keys():
+    assert config_differences({"a": {"b": 1}}, {"a": {"b": 1, "c": 2}}) == ["a.c: (absent) -> 2"]
+    assert config_differences({"a": 1, "x": 1}, {"a": 1}, ignore=("x",)) == []
