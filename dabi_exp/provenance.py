@@ -35,5 +35,5 @@ def code_version() -> str:
 def provenance() -> dict:
     import torch
 
-    return {"code_version": code_version(), "torch": torch.__version__,
+    return {"code_version": code_version(), "torch": str(torch.__version__),  # a TorchVersion would not load with weights_only
             "threads": int(torch.get_num_threads()), "python": platform.python_version()}

@@ -11,7 +11,7 @@ import time
 import pytest
 import torch
 
-from dabi_exp.policy import train_policy
+from dabi_exp.policy import load_policy, train_policy
 from dabi_exp.policy.checkpoints import (
     TMP_PREFIX,
     atomic_torch_save,
@@ -54,6 +54,9 @@ def test_torn_last_ckpt_resumes_from_the_newest_intact_one(tmp_path, caplog):
     assert f"resuming from the newest intact checkpoint {best[-1]}" in caplog.text
     assert torch.load(last, weights_only=True)["global_step"] == 9
     assert not list(ckpts.glob(f"{TMP_PREFIX}*"))
+    prov = load_policy(last).provenance  # what trained it, loadable with weights_only
+    assert prov["threads"] == torch.get_num_threads() and prov["torch"] == str(torch.__version__)
+    assert prov["code_version"].startswith("0.")
 
 
 def test_no_intact_checkpoint_starts_over_and_says_so(tmp_path, caplog):
