@@ -22,6 +22,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from dabi_exp.report.aggregate import JOB_ERROR_NAME
+
 log = logging.getLogger(__name__)
 
 LOG_FORMAT = "[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"  # Hydra's job-log format
@@ -37,7 +39,7 @@ def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | N
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg_file = run_dir / ".job_config.yaml"
-    err_file = run_dir / ".job_error.txt"
+    err_file = run_dir / JOB_ERROR_NAME
     err_file.unlink(missing_ok=True)
     # resolved here: ${hydra:...} interpolations need this process's HydraConfig
     cfg_file.write_text(OmegaConf.to_yaml(cfg, resolve=True), encoding="utf-8")
@@ -58,6 +60,7 @@ def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | N
                f"{' (out of memory?)' if name == 'SIGKILL' else ''}; rerun the sweep with the same "
                f"hydra.sweep.dir to resume it from its checkpoint")
         log.error("%s", msg)
+        err_file.write_text(msg + "\n", encoding="utf-8")  # the table names it
         raise JobFailed(msg + where)
     if code != 0:
         detail = err_file.read_text(encoding="utf-8").strip() if err_file.is_file() else f"exit code {code}"

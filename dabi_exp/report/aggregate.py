@@ -234,7 +234,22 @@ def _describe(job: Path) -> str:
     return f"{job} ({' '.join(overrides)})" if overrides else str(job)
 
 
+JOB_ERROR_NAME = ".job_error.txt"  # the job process's failure, written by dabi_exp.job_process
+
+
+def _job_error(job: Path) -> str:
+    try:
+        text = (job / JOB_ERROR_NAME).read_text(encoding="utf-8").strip()
+    except (OSError, UnicodeDecodeError):
+        return ""
+    return f"; the job failed: {text.splitlines()[0][:300]}" if text else ""
+
+
 def _why_no_results(job: Path) -> str:
+    return _why_no_results_base(job) + _job_error(job)
+
+
+def _why_no_results_base(job: Path) -> str:
     for cfg_path in (job / "config_resolved.yaml", job / ".hydra" / "config.yaml"):
         cfg = _read_yaml(cfg_path)
         if isinstance(cfg, dict):
