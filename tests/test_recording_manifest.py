@@ -73,4 +73,4 @@ def test_damaged_recordings_are_recorded_again(tmp_path, recorder, caplog, how, 
 def test_too_few_episodes_for_validation_is_said(caplog):
     with caplog.at_level(logging.WARNING):
         assert split_episodes(1, 0.5, 0) == ([0], [])
-    assert "data.val_fraction=0.5 but the dataset has 1 episode(s)" in caplog.text
+    assert "data.val_fraction=0.5 but there are 1 episode(s)" in caplog.text
