@@ -58,8 +58,33 @@ def test_placements_stay_in_their_ranges_and_vary():
     assert 0.2 * len(wide) < outside < 0.8 * len(wide)
 
 
+def test_placements_keep_the_object_clear_of_the_drawer():
+    from dabi_exp.source.sim.assets import CabinetGeometry
+    from dabi_exp.source.sim.placement import DRAWER_HALF_WIDTH, clearance
+
+    g = CabinetGeometry()
+    assert DRAWER_HALF_WIDTH == pytest.approx(g.inner_half_y + 0.006)
+    scene = sim_cfg().scene
+    no_rule = sim_cfg(**{"scene.object_clearance": 0.0}).scene
+    redrawn = 0
+    for s in range(300):
+        for scale in (1.0, 1.2):
+            pl = draw_placement(scene, s, scale)
+            assert clearance(pl) >= scene.object_clearance
+            free = draw_placement(no_rule, s, scale)
+            if clearance(free) >= scene.object_clearance:
+                assert free == pl  # an accepted first draw is the placement of before the rule
+            else:
+                redrawn += 1
+    assert 0 < redrawn < 0.3 * 600
+    with pytest.raises(ValueError, match="object_clearance"):
+        draw_placement(sim_cfg(**{"scene.object_clearance": 0.5}).scene, 0)
+
+
 def test_moving_the_cabinet_never_moves_the_object():
-    moving, still = sim_cfg().scene, sim_cfg(**{"scene.cabinet_jitter": 0.0}).scene
+    # (object_clearance off: with it, a redraw forced by the cabinet moves the object too)
+    moving = sim_cfg(**{"scene.object_clearance": 0.0}).scene
+    still = sim_cfg(**{"scene.cabinet_jitter": 0.0, "scene.object_clearance": 0.0}).scene
     for s in range(20):
         a, b = draw_placement(moving, s), draw_placement(still, s)
         assert a.object_xy == b.object_xy and a.object_yaw == b.object_yaw

@@ -95,6 +95,9 @@ scene:
   cabinet_jitter: 0.02  # m, +- uniform jitter of the cabinet in x and y
   object_xy: [0.135, 0.145]  # m, nominal object position on the table
   object_jitter: 0.03  # m, +- uniform jitter in x and y per seed
+  # m, least y distance from the object's centre to the pulled-out drawer's side wall: closer,
+  # the open gripper touches the drawer; such a placement is drawn again (rarely: ~1 in 7)
+  object_clearance: 0.045
   yaw_jitter: 3.1416  # rad, +- uniform yaw of the object (cylinders)
   table_friction: 0.8
   finger_friction: 1.6  # high: rubber finger pads

@@ -61,7 +61,7 @@ def check_source_cfg(cfg) -> None:
         if len(vals) != 5 or any(float(v) <= 0 for v in vals):
             raise ValueError(f"source.operator.{key} must be 5 positive numbers, got {vals}")
     _positive(cfg["operator"], "time_scale", "source.operator")
-    for key in ("object_jitter", "cabinet_jitter", "yaw_jitter"):
+    for key in ("object_jitter", "cabinet_jitter", "yaw_jitter", "object_clearance"):
         v = cfg["scene"].get(key, 0.0)
         try:
             ok = float(v) >= 0

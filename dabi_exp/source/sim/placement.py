@@ -17,6 +17,10 @@ import numpy as np
 # object placements with cabinet_jitter = 0 are the ones recorded before the cabinet moved),
 # 8 = cabinet. The operator (11, 12) and the cameras (13) have their own.
 OBJECT_STREAM, CABINET_STREAM = 7, 8
+# Outer half-width of the drawer (assets.CabinetGeometry: inner_half_y + its 6 mm side wall). The
+# pulled-out drawer reaches over the table beside the object; kept pure here (no pybullet import).
+DRAWER_HALF_WIDTH = 0.070
+MAX_DRAWS = 1000
 
 
 def u64(seed: int) -> int:
@@ -42,19 +46,37 @@ def nominal(scene_cfg) -> Placement:
                      (float(scene_cfg.cabinet_x), float(scene_cfg.get("cabinet_y", 0.0))))
 
 
+def clearance(placement: Placement) -> float:
+    """y distance (m) from the object's centre to the side wall of the cabinet's drawer."""
+    return abs(placement.object_xy[1] - placement.cabinet_xy[1]) - DRAWER_HALF_WIDTH
+
+
 def draw_placement(scene_cfg, seed: int, range_scale: float = 1.0) -> Placement:
-    """Nominal positions + uniform jitter, each jitter range times ``range_scale``."""
+    """Nominal positions + uniform jitter, each jitter range times ``range_scale``.
+
+    A placement whose object lies closer than ``scene.object_clearance`` to the pulled-out
+    drawer's side wall is drawn again from the same streams (as a person setting up the scene
+    would not put the object where the open gripper cannot reach around it without touching the
+    drawer); so the first, accepted draw of a seed never changes when the rule is added.
+    """
     s = float(range_scale)
     base = nominal(scene_cfg)
-    rng = np.random.default_rng([u64(seed), OBJECT_STREAM])
+    obj_rng = np.random.default_rng([u64(seed), OBJECT_STREAM])
+    cab_rng = np.random.default_rng([u64(seed), CABINET_STREAM])
     j = float(scene_cfg.object_jitter) * s
-    dx, dy = rng.uniform(-j, j, 2)
-    # yaw is not widened: the objects are round and ±π already covers every heading
-    yaw = float(rng.uniform(-1, 1) * float(scene_cfg.yaw_jitter))
     cj = float(scene_cfg.get("cabinet_jitter", 0.0)) * s
-    cx, cy = np.random.default_rng([u64(seed), CABINET_STREAM]).uniform(-cj, cj, 2) if cj > 0 else (0.0, 0.0)
-    return Placement((base.object_xy[0] + float(dx), base.object_xy[1] + float(dy)), yaw,
-                     (base.cabinet_xy[0] + float(cx), base.cabinet_xy[1] + float(cy)))
+    need = float(scene_cfg.get("object_clearance", 0.0))
+    for _ in range(MAX_DRAWS):
+        dx, dy = obj_rng.uniform(-j, j, 2)
+        # yaw is not widened: the objects are round and ±π already covers every heading
+        yaw = float(obj_rng.uniform(-1, 1) * float(scene_cfg.yaw_jitter))
+        cx, cy = cab_rng.uniform(-cj, cj, 2) if cj > 0 else (0.0, 0.0)
+        pl = Placement((base.object_xy[0] + float(dx), base.object_xy[1] + float(dy)), yaw,
+                       (base.cabinet_xy[0] + float(cx), base.cabinet_xy[1] + float(cy)))
+        if clearance(pl) >= need:
+            return pl
+    raise ValueError(f"source.scene: no placement of seed {seed} keeps object_clearance={need} m from the "
+                     f"drawer in {MAX_DRAWS} draws; lower object_clearance or move scene.object_xy away")
 
 
 def in_demo_range(scene_cfg, placement: Placement, tol: float = 1e-9) -> bool:
