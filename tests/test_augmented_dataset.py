@@ -107,3 +107,36 @@ def test_bad_user_augmenter_is_named(episodes):
         AugmentedDataset(episodes, Broken(), chunk_size=3)
     with pytest.raises(ValueError, match="chunk_size"):
         AugmentedDataset(episodes, Dabi(), chunk_size=0)
+
+
+@pytest.mark.parametrize("augmenter", [Downsample(), Forward(), Dabi()], ids=lambda a: type(a).__name__)
+def test_batched_gather_equals_collated_items(episodes, augmenter):
+    from torch.utils.data import default_collate
+
+    ds = AugmentedDataset(episodes, augmenter, chunk_size=7)
+    rng = np.random.default_rng(0)
+    # both episodes, repeats, and the padded tail of every copy
+    tail = np.flatnonzero(ds.index[:, 2] >= ds.index[:, 2].max() - 3)
+    indices = np.concatenate([rng.integers(0, len(ds), 20), tail[:10], [0, 0]])
+    got = ds.batch(indices)
+    want = default_collate([ds[int(i)] for i in indices])
+    assert got.keys() == want.keys()
+    for key in want:
+        assert got[key].dtype == want[key].dtype and got[key].shape == want[key].shape, key
+        assert torch.equal(got[key], want[key]), key
+    assert want["is_pad"].any()
+
+
+def test_datamodule_batches_are_those_of_a_per_item_loader(episodes):
+    """Same seed -> the batched loader yields exactly the batches a per-item DataLoader would."""
+    from torch.utils.data import DataLoader
+
+    dm = DabiDataModule(episodes, Dabi(), chunk_size=5, batch_size=6, val_fraction=0.0)
+    dm.setup()
+    torch.manual_seed(3)
+    fast = [b for _, b in zip(range(4), dm.train_dataloader())]
+    torch.manual_seed(3)
+    plain = [b for _, b in zip(range(4), DataLoader(dm.train_dataset, batch_size=6, shuffle=True))]
+    for a, b in zip(fast, plain):
+        for key in b:
+            assert torch.equal(a[key], b[key]), key

@@ -106,6 +106,37 @@ class AugmentedDataset(Dataset):
             "is_pad": torch.from_numpy(is_pad),
         }
 
+    def batch(self, indices) -> dict[str, torch.Tensor]:
+        """The collated batch of items ``indices``: equal, tensor for tensor, to default-collating
+        ``[self[i] for i in indices]``, but gathered with one fancy index per (episode, camera)
+        instead of Python work per item (a training step at CPU size spent more on collating 8
+        items than on some of its layers)."""
+        rows = self.index[np.asarray(indices, dtype=np.int64)]
+        n, k = len(rows), self.chunk_size
+        h, w = self.image_shape
+        first = self.episodes[0]
+        images = np.empty((n, len(self.camera_names), 3, h, w), dtype=np.uint8)
+        state = np.empty((n, first.follower.shape[1]), dtype=first.follower.dtype)
+        actions = np.empty((n, k, first.leader.shape[1]), dtype=first.leader.dtype)
+        is_pad = np.empty((n, k), dtype=bool)
+        for e in np.unique(rows[:, 0]):
+            sel = np.flatnonzero(rows[:, 0] == e)
+            ep, plans = self.episodes[e], self.plans[e]
+            copy, frame = rows[sel, 1], rows[sel, 2]
+            n_frames = plans.shape[1]
+            future = frame[:, None] + 1 + np.arange(k)  # [m, k], as __getitem__ per item
+            inside = future < n_frames
+            robot_idx = np.where(inside, plans[copy[:, None], np.minimum(future, n_frames - 1)], -1)
+            pad = robot_idx < 0
+            chunk = ep.leader[np.maximum(robot_idx, 0)]
+            chunk[pad] = 0.0
+            actions[sel], is_pad[sel] = chunk, pad
+            state[sel] = ep.follower[plans[copy, frame]]
+            for c, name in enumerate(self.camera_names):
+                images[sel, c] = ep.cameras[name].frames[self.camera_frame[e][name][frame]].transpose(0, 3, 1, 2)
+        return {"images": torch.from_numpy(images), "state": torch.from_numpy(state),
+                "actions": torch.from_numpy(actions), "is_pad": torch.from_numpy(is_pad)}
+
     def normalization_stats(self) -> dict[str, np.ndarray]:
         """Per-dimension mean/std of the follower states and leader actions the samples use."""
         states, actions = [], []
@@ -127,3 +158,32 @@ class AugmentedDataset(Dataset):
                 f"({type(self.augmenter).__name__}) -> {len(self)} samples, "
                 f"cameras {self.camera_names} at {self.image_shape[0]}x{self.image_shape[1]}, "
                 f"chunk {self.chunk_size}, state {STATE_DIM}-d")
+
+
+class BatchGatherDataset(Dataset):
+    """AugmentedDataset for a DataLoader with ``collate_fn=collate_gathered``: the loader's fetcher
+    hands a whole batch of indices to ``__getitems__`` (torch's batched-fetch hook), which gathers
+    it vectorised. Sampling is untouched (the loader's own sampler, so batches, their order and the
+    RNG draws are those of a per-item loader), which keeps training bit-identical and lets
+    Lightning swap in a DistributedSampler."""
+
+    def __init__(self, dataset: AugmentedDataset) -> None:
+        self.dataset = dataset
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitem__(self, idx: int) -> dict[str, torch.Tensor]:
+        return self.dataset[idx]
+
+    def __getitems__(self, indices) -> dict[str, torch.Tensor]:
+        return self.dataset.batch(indices)
+
+
+def collate_gathered(batch):
+    """Collate of BatchGatherDataset: its batches arrive collated (a dict of tensors)."""
+    if isinstance(batch, dict):
+        return batch
+    from torch.utils.data import default_collate
+
+    return default_collate(batch)

@@ -11,7 +11,7 @@ import numpy as np
 from torch.utils.data import DataLoader
 
 from dabi_exp.augment import Augmenter
-from dabi_exp.data.augmented_dataset import AugmentedDataset
+from dabi_exp.data.augmented_dataset import AugmentedDataset, BatchGatherDataset, collate_gathered
 from dabi_exp.recording import Episode
 
 log = logging.getLogger(__name__)
@@ -78,8 +78,9 @@ class DabiDataModule(L.LightningDataModule):
 
     def _loader(self, dataset: AugmentedDataset, shuffle: bool) -> DataLoader:
         workers = effective_workers(self.num_workers)
-        return DataLoader(dataset, batch_size=self.batch_size, shuffle=shuffle, num_workers=workers,
-                          persistent_workers=workers > 0, drop_last=False)
+        return DataLoader(BatchGatherDataset(dataset), batch_size=self.batch_size, shuffle=shuffle,
+                          num_workers=workers, persistent_workers=workers > 0, drop_last=False,
+                          collate_fn=collate_gathered)
 
     def train_dataloader(self) -> DataLoader:
         self.setup()
