@@ -1,19 +1,48 @@
-"""How many torch threads one job may use: the machine's cores shared by parallel sweep jobs."""
+"""How many torch threads one job may use: the machine's cores shared by parallel sweep jobs.
+
+``threads=auto`` never asks for more threads than the job's share of the cores: with as many
+parallel jobs as cores (or more), every job gets exactly one. Spin-waiting OpenMP threads collapse
+when they outnumber free cores (measured: 2 threads on a busy 2-core machine trained 20x slower
+than 1), so oversubscription is never worth it. The count is a pure function of the core count and
+the launcher's ``n_jobs``, never of the machine's momentary load, so a run is reproducible at its
+thread count (thread counts change float rounding of parallel reductions).
+"""
 
 from __future__ import annotations
 
 import os
 
 
-def job_threads(requested, parallel_jobs: int | None) -> int:
-    """``requested`` threads, or with ``auto`` the cores divided among ``parallel_jobs`` jobs."""
+def machine_cores() -> int:
+    """Cores this process may run on (its CPU affinity, e.g. under taskset or a cgroup)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
+
+
+def job_threads(requested, parallel_jobs: int | None, cores: int | None = None) -> int:
+    """``requested`` threads, or with ``auto`` the cores divided among ``parallel_jobs`` jobs
+    (one thread each when jobs >= cores)."""
     if requested not in (None, "auto"):
-        if int(requested) < 1:
-            raise ValueError(f"threads must be 'auto' or >= 1, got {requested}")
-        return int(requested)
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        try:
+            n = int(requested)
+        except (TypeError, ValueError):
+            n = 0
+        if n < 1 or str(requested).strip() != str(n):
+            raise ValueError(f"threads must be 'auto' or an integer >= 1, got {requested!r}")
+        return n
+    cores = machine_cores() if cores is None else int(cores)
     jobs = parallel_jobs if parallel_jobs and parallel_jobs > 0 else 1
+    if jobs >= cores:
+        return 1
     return max(1, cores // jobs)
+
+
+def joblib_jobs(n_jobs: int, cores: int | None = None) -> int:
+    """joblib's meaning of ``n_jobs``: -1 all cores, -2 all but one, ... (never below 1)."""
+    cores = machine_cores() if cores is None else int(cores)
+    n = int(n_jobs)
+    return max(1, cores + 1 + n) if n < 0 else max(1, n)
 
 
 def launcher_jobs() -> int | None:
@@ -29,5 +58,4 @@ def launcher_jobs() -> int | None:
     n = hc.launcher.get("n_jobs")
     if n is None:
         return None
-    n = int(n)
-    return (os.cpu_count() or 1) if n < 0 else n
+    return joblib_jobs(int(n))

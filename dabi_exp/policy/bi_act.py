@@ -63,6 +63,7 @@ class BiActModel(nn.Module):
         self.query_embed = nn.Embedding(k, d)
         self.action_head = nn.Linear(d, cfg.action_dim)
         self._pos_cache: dict[tuple, torch.Tensor] = {}
+        self.channels_last = False  # backbone input in NHWC (trainer.channels_last)
 
     def backbone_parameters(self):
         return self.backbone.parameters()
@@ -81,6 +82,8 @@ class BiActModel(nn.Module):
         b, n = images.shape[:2]
         x = images.reshape(b * n, *images.shape[2:]).float().div_(255.0)
         x = (x - self.image_mean) / self.image_std
+        if self.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
         feat = self.input_proj(self.backbone(x))  # [B*n, d, h, w]
         h, w = feat.shape[-2:]
         tokens = feat.flatten(2).transpose(1, 2).reshape(b, n * h * w, -1)

@@ -42,6 +42,7 @@ class BiActLightningModule(pl.LightningModule):
         if stats is not None:
             self.normalizer.set_stats(stats)
         self.model = BiActModel(cfg, load_backbone_weights=load_backbone_weights)
+        self.optimizer_options: dict[str, Any] = {}  # e.g. {"fused": True} (trainer.fused_optimizer)
 
     # -- loss -------------------------------------------------------------------------------
     def compute_loss(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -78,7 +79,8 @@ class BiActLightningModule(pl.LightningModule):
             {"params": [p for p in params if id(p) in backbone_ids], "lr": self.cfg.backbone.lr},
         ]
         groups = [g for g in groups if g["params"]]
-        return torch.optim.AdamW(groups, lr=self.cfg.lr, weight_decay=self.cfg.weight_decay)
+        return torch.optim.AdamW(groups, lr=self.cfg.lr, weight_decay=self.cfg.weight_decay,
+                                 **self.optimizer_options)
 
     # -- inference helper -------------------------------------------------------------------
     @torch.no_grad()

@@ -14,6 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 from .config import BiActConfig
 from .lightning_module import BiActLightningModule
 from .metrics_logger import MetricsCSVLogger
+from .speed import apply_speed_options, pop_speed_options
 
 LAST_CKPT = "last.ckpt"
 # Trainer arguments train_policy owns (set from run_dir / the callbacks below).
@@ -22,6 +23,7 @@ _RESERVED = ("callbacks", "logger", "default_root_dir", "enable_checkpointing")
 
 def validate_trainer_cfg(trainer_cfg: DictConfig | dict) -> dict[str, Any]:
     tc = OmegaConf.to_container(trainer_cfg, resolve=True) if isinstance(trainer_cfg, DictConfig) else dict(trainer_cfg)
+    pop_speed_options(dict(tc))  # ValueError naming trainer.<key>
     for key in _RESERVED:
         if key in tc:
             raise ValueError(f"trainer.{key} is set by train_policy; remove it from the trainer config")
@@ -65,7 +67,9 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     stats = _stats_of(datamodule)
     camera_names = list(datamodule.camera_names)
     image_shape = tuple(datamodule.image_shape)
+    speed = pop_speed_options(trainer_kwargs)
     module = BiActLightningModule(model_cfg.to_dict(), camera_names, image_shape, stats=stats)
+    apply_speed_options(module, speed)
     has_val = getattr(datamodule, "val_dataset", None) is not None and len(datamodule.val_dataset) > 0
 
     ckpt_dir = run_dir / "checkpoints"
