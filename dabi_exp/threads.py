@@ -23,14 +23,10 @@ def machine_cores() -> int:
 def job_threads(requested, parallel_jobs: int | None, cores: int | None = None) -> int:
     """``requested`` threads, or with ``auto`` the cores divided among ``parallel_jobs`` jobs
     (one thread each when jobs >= cores)."""
-    if requested not in (None, "auto"):
-        try:
-            n = int(requested)
-        except (TypeError, ValueError):
-            n = 0
-        if n < 1 or str(requested).strip() != str(n):
-            raise ValueError(f"threads must be 'auto' or an integer >= 1, got {requested!r}")
-        return n
+    from dabi_exp.config_values import check_threads
+
+    if check_threads(requested) not in (None, "auto"):
+        return int(requested)
     cores = machine_cores() if cores is None else int(cores)
     jobs = parallel_jobs if parallel_jobs and parallel_jobs > 0 else 1
     if jobs >= cores:

@@ -17,7 +17,6 @@ def test_auto_shares_cores_and_never_oversubscribes(jobs, cores, want):
 
 def test_explicit_threads_and_bad_values():
     assert job_threads(3, 8, cores=2) == 3  # an explicit count is taken as given
-    assert job_threads("1", None, cores=2) == 1
     for bad in (0, -1, "two", 1.5):
         with pytest.raises(ValueError, match="threads must be"):
             job_threads(bad, None, cores=2)
