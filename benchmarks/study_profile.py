@@ -165,7 +165,7 @@ def compose(overrides: list[str]):
     from hydra import compose as hydra_compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    conf = next(p for p in (ROOT / "dabi_exp" / "conf", ROOT / "conf") if p.is_dir())
+    conf = next(p for p in (ROOT / "dabi_exp" / "conf", ROOT / "conf") if (p / "config.yaml").is_file())
     GlobalHydra.instance().clear()
     with initialize_config_dir(str(conf), version_base=None):
         return hydra_compose("config", overrides=overrides, return_hydra_config=True)

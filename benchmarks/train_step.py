@@ -60,7 +60,7 @@ def model_cfg(shapes: dict) -> dict:
     from omegaconf import OmegaConf
 
     root = Path(__file__).resolve().parents[1]
-    conf = next(p for p in (root / "dabi_exp" / "conf", root / "conf") if p.is_dir())
+    conf = next(p for p in (root / "dabi_exp" / "conf", root / "conf") if (p / "model").is_dir())
     cfg = OmegaConf.to_container(OmegaConf.load(conf / "model" / f"{shapes['model']}.yaml"), resolve=True)
     cfg["chunk_size"] = shapes["chunk"]
     cfg["backbone"]["weights"] = None

@@ -56,7 +56,7 @@ def our_module(args):
 
     from dabi_exp.policy import BiActLightningModule
 
-    conf = next(p for p in (ROOT / "dabi_exp" / "conf", ROOT / "conf") if p.is_dir())
+    conf = next(p for p in (ROOT / "dabi_exp" / "conf", ROOT / "conf") if (p / "model").is_dir())
     cfg = OmegaConf.to_container(OmegaConf.load(conf / "model" / "bi_act.yaml"), resolve=True)
     cfg["chunk_size"] = args.chunk
     cfg["backbone"]["weights"] = None

@@ -4,7 +4,10 @@ _target_: lightning.pytorch.Trainer
 accelerator: cpu
 devices: 1
 strategy: auto
-precision: 32-true        # or bf16-mixed (autocast; 1.1-2x faster on recent CPUs)
+# fp32. bf16-mixed (autocast) changes the numbers and pays only where the CPU has native bf16
+# (AVX512-BF16 / AMX): measured 1.07x at table2_quick's shapes on such a CPU, and about 11x SLOWER
+# on an AVX2-only one (benchmarks/train_step.py prints it for this machine).
+precision: 32-true
 max_steps: 2000           # contract key
 max_epochs: null          # step-bounded; epochs of an augmented dataset are long
 val_check_interval: 500   # validate every N training steps, across epoch boundaries ...
@@ -14,4 +17,11 @@ num_sanity_val_steps: 0
 gradient_clip_val: 10.0   # ACT clips nothing; a guard against early spikes with beta = 10
 log_every_n_steps: 10
 enable_progress_bar: true
+progress_refresh_rate: 20 # redraw the bar every N steps (every step cost ~0.6 ms of a ~90 ms step)
+# Speed options (train_policy's own keys, not Trainer arguments; see dabi_exp/policy/speed.py).
+# Each changes float rounding, so a seed trains a different policy: off by default, which keeps
+# earlier runs reproducible bit for bit. Measured with benchmarks/train_step.py (1 thread).
+fused_optimizer: false    # AdamW's fused kernel: optimizer step ~3x cheaper (~1.1x per step here)
+channels_last: false      # backbone convolutions in NHWC (~1.03x here)
+compile: false            # torch.compile: 0.67x here (slower) after ~4 CPU-minutes of compiling
 deterministic: false      # true: bit-reproducible on CPU (warn_only ops excepted), slightly slower
