@@ -8,7 +8,9 @@ strategy: auto
 # (AVX512-BF16 / AMX): measured 1.07x at table2_quick's shapes on such a CPU, and about 11x SLOWER
 # on an AVX2-only one (benchmarks/train_step.py prints it for this machine).
 precision: 32-true
+budget: steps             # steps: stop at max_steps | epochs: stop after `epochs` passes over the method's data
 max_steps: 2000           # contract key
+epochs: null              # passes over the training set when budget=epochs (data.sampling says what one is)
 max_epochs: null          # step-bounded; epochs of an augmented dataset are long
 val_check_interval: 500   # validate every N training steps, across epoch boundaries ...
 check_val_every_n_epoch: null  # ... (must be null for a step interval larger than an epoch)
