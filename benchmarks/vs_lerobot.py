@@ -5,7 +5,7 @@ feed-forward 3200, 4 encoder + 4 style-encoder layers, 1 decoder layer, 8 heads,
 latent 32, dropout 0.1), 15-dim state and actions, two cameras, batch 8, and trained with the same
 plain loop (zero_grad, loss, backward, AdamW step) on the same random batch. Blocks of
 ``--steps`` steps alternate between the variants ``--repeats`` times; each variant's median step
-(wall seconds; threads pinned by ``--threads``) is compared with LeRobot's. Then batch-1 inference.
+(CPU seconds of the main thread at ``--threads 1``, else wall seconds) is compared with LeRobot's. Then batch-1 inference.
 
 Variants: ``lerobot`` (its ACTPolicy, torch AdamW defaults), ``ours`` (our defaults: numerically
 the same kind of step), and ours with the trainer options (``fused_optimizer`` +
@@ -102,7 +102,7 @@ def main() -> int:
     apply_speed_options(fast, {"fused_optimizer": True, "channels_last": True})
     our_batch = {"images": images, "state": state, "actions": actions, "is_pad": is_pad}
     n_lr = sum(p.numel() for p in lr.parameters())
-    n_ours = sum(p.numel() for p in ours.model.parameters()) + sum(b.numel() for b in ours.normalizer.buffers())
+    n_ours = sum(p.numel() for p in ours.model.parameters())
 
     def opt_of(module, **kw):
         return torch.optim.AdamW(module.parameters(), lr=1e-5, weight_decay=1e-4, **kw)
@@ -126,17 +126,20 @@ def main() -> int:
     print(f"torch {torch.__version__}, {args.threads} thread(s), {torch.backends.cpu.get_cpu_capability()}, "
           f"load average {os.getloadavg()[0]:.2f}; batch {b}, 2 cams x {h}x{w}, chunk {k}; parameters: "
           f"LeRobot {n_lr:,}, ours {n_ours:,}; {args.repeats} alternating blocks x {args.steps} steps")
+    # one thread: CPU seconds of the main thread (what the step costs, whatever else the machine
+    # runs); more threads: wall seconds
+    clock = time.thread_time if args.threads == 1 else time.perf_counter
     times: dict[str, list[float]] = {n: [] for n in variants}
     for v in variants.values():  # warm-up (allocator, oneDNN primitive caches)
         step(*v)
     for _ in range(args.repeats):
         for name, v in variants.items():
             for _ in range(args.steps):
-                t = time.perf_counter()
+                t = clock()
                 step(*v)
-                times[name].append(time.perf_counter() - t)
+                times[name].append(clock() - t)
     ref = statistics.median(times["lerobot"])
-    print(f"{'training step':<22}{'s/step':>9}{'vs LeRobot':>12}")
+    print(f"{'training step':<22}{'s/step':>9}{'vs LeRobot':>12}   ({'CPU' if args.threads == 1 else 'wall'} s, median)")
     for name, ts in times.items():
         med = statistics.median(ts)
         print(f"{name:<22}{med:9.3f}{ref / med:11.2f}x")
@@ -154,9 +157,9 @@ def main() -> int:
         for _ in range(args.repeats):
             for name, fn in inf.items():
                 for _ in range(5):
-                    t = time.perf_counter()
+                    t = clock()
                     fn()
-                    lat[name].append(time.perf_counter() - t)
+                    lat[name].append(clock() - t)
     ref = statistics.median(lat["lerobot"])
     for name, ts in lat.items():
         med = statistics.median(ts)

@@ -23,3 +23,8 @@ ensemble_m: 0.01
 # Write an mp4 (overhead | gripper) of these trial indices for every object; [] for none.
 video_trials: []
 device: cpu
+# Trials stepped in lock-step, each in its own sim env, with ONE batched policy call per camera step
+# (benchmarks/study_profile.py: batch 8 costs ~2 batch-1 calls). 1 = one trial at a time. Batched
+# matmuls round differently (~1e-6), so a neural policy's trajectories can differ slightly from
+# envs=1: a speed option, off by default. Memory: one PyBullet world per env.
+envs: 1

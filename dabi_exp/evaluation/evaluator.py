@@ -32,6 +32,7 @@ def check_eval_cfg(eval_cfg: DictConfig) -> None:
         raise ValueError(f"eval.max_seconds must be positive, got {eval_cfg.max_seconds}")
     if not 0 <= float(eval_cfg.ensemble_m):
         raise ValueError(f"eval.ensemble_m must be >= 0, got {eval_cfg.ensemble_m}")
+    eval_envs(eval_cfg)
 
 
 def trial_seed(eval_cfg: DictConfig, seed: int, trial: int) -> int:
@@ -41,13 +42,32 @@ def trial_seed(eval_cfg: DictConfig, seed: int, trial: int) -> int:
 def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig,
                         out_dir: str | Path, method: str, seed: int) -> dict:
     """Run every rollout and write ``out_dir/results.json``; returns the results dict."""
-    from dabi_exp.policy.inference import TemporalEnsembler, load_policy
+    from dabi_exp.policy.inference import load_policy
+
+    check_eval_cfg(eval_cfg)
+    policy = load_policy(checkpoint, device=str(eval_cfg.get("device", "cpu")))
+    return evaluate_policy(policy, source_cfg, eval_cfg, out_dir, method, seed, checkpoint=str(checkpoint))
+
+
+def eval_envs(eval_cfg: DictConfig) -> int:
+    from dabi_exp.config_values import need_int
+
+    return int(need_int(eval_cfg.get("envs", 1), "eval.envs", 1))
+
+
+def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_dir: str | Path,
+                    method: str, seed: int, checkpoint: str = "the policy") -> dict:
+    """:func:`evaluate_checkpoint` for a loaded policy (``policy(images, state)`` and, for
+    ``eval.envs`` > 1, ``policy.predict_batch(images, states)``)."""
+    from dabi_exp.evaluation.lockstep import run_lockstep
+    from dabi_exp.policy.inference import TemporalEnsembler
     from dabi_exp.source.sim.env import PutInDrawerEnv
 
     check_eval_cfg(eval_cfg)
     out_dir = Path(out_dir)
-    policy = load_policy(checkpoint, device=str(eval_cfg.get("device", "cpu")))
+    n_envs = eval_envs(eval_cfg)
     env = PutInDrawerEnv(source_cfg)
+    envs = [env]
     camera_hz = float(source_cfg.camera_hz)
     max_steps = int(round(float(eval_cfg.max_seconds) * camera_hz))
     stall = eval_cfg.get("stall_seconds")
@@ -55,38 +75,60 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
     video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
     objects = list(eval_cfg.objects)
     trials = int(eval_cfg.trials)
-    from dabi_exp.provenance import provenance
-
-    results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint), "objects": [],
-               # evaluation's code/torch/threads, and training's as stored in the checkpoint
-               "provenance": {**provenance(), "training": policy.provenance}}
+    results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint), "objects": []}
     latencies: list[float] = []
     t0 = time.perf_counter()
     errored = 0
+
+    def make_ensembler():
+        return TemporalEnsembler(policy.chunk_size, m=float(eval_cfg.ensemble_m)) \
+            if eval_cfg.temporal_ensemble else None
+
+    def video_of(name: str, trial: int):
+        return RolloutVideo(out_dir / "videos" / f"{name}_trial{trial}.mp4", policy.camera_names,
+                            camera_hz) if trial in video_trials else None
+
     try:
         if objects:  # a mismatched checkpoint fails here, not as a 0 % table
             preflight(env, policy, objects[0], trial_seed(eval_cfg, seed, 0), checkpoint=str(checkpoint))
         bar = tqdm(total=len(objects) * trials, desc=f"evaluate {method}", unit="trial")
-        for name in objects:
-            entry = {"object": name, "trained": OBJECTS[name].trained, "trials": []}
-            for trial in range(trials):
-                ensembler = TemporalEnsembler(policy.chunk_size, m=float(eval_cfg.ensemble_m)) \
-                    if eval_cfg.temporal_ensemble else None
-                video = RolloutVideo(out_dir / "videos" / f"{name}_trial{trial}.mp4", policy.camera_names,
-                                     camera_hz) if trial in video_trials else None
-                outcome = run_trial(env, policy, ensembler, name, trial_seed(eval_cfg, seed, trial),
+        specs = [{"object": name, "trial": trial, "seed": trial_seed(eval_cfg, seed, trial)}
+                 for name in objects for trial in range(trials)]
+        if n_envs > 1:
+            envs += [PutInDrawerEnv(source_cfg) for _ in range(min(n_envs, len(specs)) - 1)]
+            for spec in specs:
+                spec["frame_sink"] = video_of(spec["object"], spec["trial"])
+
+            def done(index, outcome):
+                sink = specs[index].get("frame_sink")
+                if sink is not None:
+                    sink.close()
+                bar.set_postfix(object=specs[index]["object"], reached=_reached(outcome.stages), refresh=False)
+                bar.update()
+
+            outcomes = run_lockstep(envs, policy, specs, make_ensembler, max_steps, stall_steps, on_done=done)
+        else:
+            outcomes = []
+            for spec in specs:
+                video = video_of(spec["object"], spec["trial"])
+                outcome = run_trial(env, policy, make_ensembler(), spec["object"], spec["seed"],
                                     max_steps, stall_steps, frame_sink=video)
                 if video is not None:
                     video.close()
+                outcomes.append(outcome)
+                bar.set_postfix(object=spec["object"], reached=_reached(outcome.stages), refresh=False)
+                bar.update()
+        for o, name in enumerate(objects):  # specs are object-major: this object's trials in order
+            entry = {"object": name, "trained": OBJECTS[name].trained, "trials": []}
+            for outcome in outcomes[o * trials:(o + 1) * trials]:
                 latencies.extend(outcome.inference_ms)
                 errored += outcome.error is not None
                 entry["trials"].append(outcome.as_json())
-                bar.set_postfix(object=name, reached=_reached(outcome.stages), refresh=False)
-                bar.update()
             results["objects"].append(entry)
         bar.close()
     finally:
-        env.close()
+        for e in envs:
+            e.close()
     wall = time.perf_counter() - t0
     n_trials = len(objects) * trials
     # trials a sim step ended with an exception (each trial's "error" says which): they count as
@@ -102,6 +144,9 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
         "inference_ms_mean": round(float(lat.mean()), 3),
         "inference_ms_p95": round(float(np.percentile(lat, 95)), 3),
         "camera_period_ms": round(1e3 / camera_hz, 3),
+        # lock-step envs: with N > 1 one batched policy call answers N trials, and each trial's
+        # inference time is that whole call
+        "envs": len(envs),
     }
     write_results(results, out_dir / "results.json")
     log.info("Evaluation: %d trials in %.1f s (%.1f rollouts/min), inference %.2f ms/step mean",

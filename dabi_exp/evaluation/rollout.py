@@ -53,52 +53,89 @@ def observation_images(obs, camera_names) -> np.ndarray:
     return np.stack([obs.images[n] for n in camera_names]).transpose(0, 3, 1, 2)
 
 
-def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: int,
-              stall_steps: int | None = None, frame_sink=None) -> TrialOutcome:
-    """Roll out one trial; ``ensembler`` None queries the chunk's first action only."""
-    t_start = time.perf_counter()
-    stages = {s: False for s in STAGES}
-    inference_ms: list[float] = []
-    steps, reason, sim_t = 0, "time limit", 0.0
-    lower, upper = (np.asarray(a, dtype=np.float64) for a in env.joint_limits)
-    error = None
-    obs = env.reset(object_name, seed)
-    if ensembler is not None:
-        ensembler.reset()
-    last_progress = 0
-    for steps in range(1, max_steps + 1):
-        if frame_sink is not None:
-            frame_sink(obs)
+class TrialRun:
+    """One trial, stepped from outside: ``start()``, then while not ``done``: ``query()`` -> the
+    policy's chunk -> ``advance(chunk, call_seconds)``; ``outcome()`` at the end. :func:`run_trial`
+    drives one; lock-step evaluation (``eval.envs``) drives several with one batched policy call.
+    ``ensembler`` None queries the chunk's first action only."""
+
+    def __init__(self, env, ensembler, object_name: str, seed: int, max_steps: int,
+                 stall_steps: int | None = None, frame_sink=None) -> None:
+        self.env, self.ensembler, self.object_name, self.seed = env, ensembler, object_name, int(seed)
+        self.max_steps, self.stall_steps, self.frame_sink = int(max_steps), stall_steps, frame_sink
+        self.done = False
+
+    def start(self) -> None:
+        self.t_start = time.perf_counter()
+        self.stages = {s: False for s in STAGES}
+        self.inference_ms: list[float] = []
+        self.steps, self.reason, self.sim_t, self.error = 0, "time limit", 0.0, None
+        self.lower, self.upper = (np.asarray(a, dtype=np.float64) for a in self.env.joint_limits)
+        self.obs = self.env.reset(self.object_name, self.seed)
+        if self.ensembler is not None:
+            self.ensembler.reset()
+        self.last_progress = 0
+        self.done = self.max_steps < 1
+
+    def query(self, camera_names) -> tuple[np.ndarray, np.ndarray]:
+        """The policy's input for this step: uint8 [n_cams, 3, H, W] and the state."""
+        if self.frame_sink is not None:
+            self.frame_sink(self.obs)
+        return observation_images(self.obs, camera_names), self.obs.state
+
+    def advance(self, chunk, call_seconds: float) -> None:
+        """Apply the chunk the policy returned for :meth:`query`; ``call_seconds`` is how long that
+        call took (the step's inference time is the call plus ensembling)."""
+        self.steps += 1
+        steps = self.steps
         t0 = time.perf_counter()
-        chunk = policy(observation_images(obs, policy.camera_names), obs.state)
-        action = ensembler.update(chunk) if ensembler is not None else np.asarray(chunk)[0]
-        inference_ms.append(1e3 * (time.perf_counter() - t0))
+        action = self.ensembler.update(chunk) if self.ensembler is not None else np.asarray(chunk)[0]
+        self.inference_ms.append(1e3 * (call_seconds + time.perf_counter() - t0))
+        lower, upper = self.lower, self.upper
         if not np.all(np.isfinite(action)):
-            reason = "policy output NaN/inf"
-            break
+            self._end("policy output NaN/inf")
+            return
         angles = np.asarray(action[: len(lower)], dtype=np.float64)
         if np.any(angles < lower - LIMIT_MARGIN) or np.any(angles > upper + LIMIT_MARGIN):
             bad = int(np.argmax((angles < lower - LIMIT_MARGIN) | (angles > upper + LIMIT_MARGIN)))
-            reason = f"reference leaves joint limits (joint {bad}: {angles[bad]:.3f} rad)"
-            break
+            self._end(f"reference leaves joint limits (joint {bad}: {angles[bad]:.3f} rad)")
+            return
         try:
-            obs, flags = env.step(np.asarray(action, dtype=np.float32))
+            self.obs, flags = self.env.step(np.asarray(action, dtype=np.float32))
         except Exception as e:  # noqa: BLE001 - a broken sim step fails this trial, never the run
-            log.warning("trial %s seed %d: sim step %d failed: %r", object_name, seed, steps, e)
-            error = f"{type(e).__name__}: {e}"
-            reason = f"error: {error}"
-            break
-        sim_t = float(obs.t)
+            log.warning("trial %s seed %d: sim step %d failed: %r", self.object_name, self.seed, steps, e)
+            self.error = f"{type(e).__name__}: {e}"
+            self._end(f"error: {self.error}")
+            return
+        self.sim_t = float(self.obs.t)
         new = make_cumulative(flags)
-        if sum(new.values()) > sum(stages.values()):
-            last_progress = steps
-        stages = new
-        if stages[STAGES[-1]]:
-            reason = "completed"
-            break
-        if stall_steps and steps - last_progress >= stall_steps:
-            reason = f"no stage progress for {stall_steps} steps"
-            break
-    return TrialOutcome(seed=int(seed), stages=make_cumulative(stages), reason=reason, steps=steps,
-                        sim_seconds=sim_t, inference_ms=inference_ms,
-                        wall_seconds=time.perf_counter() - t_start, error=error)
+        if sum(new.values()) > sum(self.stages.values()):
+            self.last_progress = steps
+        self.stages = new
+        if self.stages[STAGES[-1]]:
+            self._end("completed")
+        elif self.stall_steps and steps - self.last_progress >= self.stall_steps:
+            self._end(f"no stage progress for {self.stall_steps} steps")
+        elif steps >= self.max_steps:
+            self._end("time limit")
+
+    def _end(self, reason: str) -> None:
+        self.reason, self.done = reason, True
+
+    def outcome(self) -> TrialOutcome:
+        return TrialOutcome(seed=self.seed, stages=make_cumulative(self.stages), reason=self.reason,
+                            steps=self.steps, sim_seconds=self.sim_t, inference_ms=self.inference_ms,
+                            wall_seconds=time.perf_counter() - self.t_start, error=self.error)
+
+
+def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: int,
+              stall_steps: int | None = None, frame_sink=None) -> TrialOutcome:
+    """Roll out one trial; ``ensembler`` None queries the chunk's first action only."""
+    run = TrialRun(env, ensembler, object_name, seed, max_steps, stall_steps, frame_sink)
+    run.start()
+    while not run.done:
+        images, state = run.query(policy.camera_names)
+        t0 = time.perf_counter()
+        chunk = policy(images, state)
+        run.advance(chunk, time.perf_counter() - t0)
+    return run.outcome()

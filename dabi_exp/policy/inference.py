@@ -53,6 +53,23 @@ class BiActPolicy:
         out = self.module.predict_actions(img, st.unsqueeze(0))[0]
         return out.cpu().numpy().astype(np.float32, copy=False)
 
+    @torch.inference_mode()
+    def predict_batch(self, images, states) -> np.ndarray:
+        """``B`` observations at once (lock-step evaluation of B envs): ``images`` uint8
+        [B, n_cams, 3, H, W], ``states`` float32 [B, 15] -> float32 [B, k, 15]. Row b equals
+        ``self(images[b], states[b])`` up to float rounding (a batched matmul may sum in another
+        order, ~1e-6), so trajectories can differ slightly from one-at-a-time calls."""
+        img = images if isinstance(images, torch.Tensor) else torch.from_numpy(np.ascontiguousarray(images))
+        expected = (len(self.camera_names), 3, *self.image_shape)
+        if img.dtype != torch.uint8 or img.ndim != 5 or tuple(img.shape[1:]) != expected:
+            raise ValueError(f"batched images must be uint8 [B, {', '.join(map(str, expected))}], "
+                             f"got {img.dtype} {list(img.shape)}")
+        st = torch.as_tensor(np.asarray(states, dtype=np.float32))
+        if st.shape != (img.shape[0], self.config.state_dim):
+            raise ValueError(f"batched states shape {tuple(st.shape)} != ({img.shape[0]}, {self.config.state_dim})")
+        out = self.module.predict_actions(img.to(self.device), st.to(self.device))
+        return out.cpu().numpy().astype(np.float32, copy=False)
+
 
 def load_policy(checkpoint_path: str | Path, device: str | torch.device = "cpu") -> BiActPolicy:
     """Load ``last.ckpt`` (or any checkpoint train_policy wrote). The normaliser comes from the

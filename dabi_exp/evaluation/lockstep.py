@@ -1,0 +1,65 @@
+"""Lock-step evaluation (``eval.envs`` = N > 1): N sim envs, one trial each at a time, stepped
+together with ONE batched policy call per camera step instead of N batch-1 calls.
+
+A batch-1 forward of a small Bi-ACT is mostly per-op overhead, so a batch of 8 costs about as much
+as 2 single calls (``benchmarks/study_profile.py`` prints the eval sections). Each env is
+independent and deterministic (a trial's world is rebuilt from its seed), so a trial's outcome
+depends only on its own observations and the policy's answers: with a policy whose batched rows
+equal its single answers, results are identical to sequential evaluation, trial for trial. A
+neural policy's batched matmuls may round differently (~1e-6), which can move a trajectory
+slightly; that is why ``eval.envs`` defaults to 1.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from dabi_exp.evaluation.rollout import TrialOutcome, TrialRun
+
+
+def run_lockstep(envs: Sequence, policy, trials: Sequence[dict], make_ensembler: Callable[[], object],
+                 max_steps: int, stall_steps: int | None = None,
+                 on_done: Callable[[int, TrialOutcome], None] | None = None) -> list[TrialOutcome]:
+    """Run ``trials`` (dicts with ``object``, ``seed`` and optional ``frame_sink``) on ``envs``,
+    each env taking the next waiting trial when its current one ends; returns the outcomes in the
+    order of ``trials``. ``policy.predict_batch(images [B, n, 3, H, W], states [B, 15])`` answers
+    every running trial at once; ``on_done(index, outcome)`` is called as trials finish."""
+    if not envs:
+        raise ValueError("run_lockstep needs at least one env")
+    waiting = deque(enumerate(trials))
+    slots: list[tuple[int, TrialRun] | None] = [None] * len(envs)
+    outcomes: list[TrialOutcome | None] = [None] * len(trials)
+
+    def finish(slot: int) -> None:
+        index, run = slots[slot]
+        outcomes[index] = run.outcome()
+        slots[slot] = None
+        if on_done is not None:
+            on_done(index, outcomes[index])
+
+    while True:
+        for slot, env in enumerate(envs):
+            while slots[slot] is None and waiting:
+                index, spec = waiting.popleft()
+                run = TrialRun(env, make_ensembler(), spec["object"], spec["seed"], max_steps, stall_steps,
+                               frame_sink=spec.get("frame_sink"))
+                run.start()
+                slots[slot] = (index, run)
+                if run.done:  # max_steps < 1
+                    finish(slot)
+        active = [slot for slot, entry in enumerate(slots) if entry is not None]
+        if not active:
+            break
+        queries = [slots[slot][1].query(policy.camera_names) for slot in active]
+        t0 = time.perf_counter()
+        chunks = policy.predict_batch(np.stack([q[0] for q in queries]), np.stack([q[1] for q in queries]))
+        call = time.perf_counter() - t0  # every running trial waited for the whole batched call
+        for slot, chunk in zip(active, chunks):
+            slots[slot][1].advance(chunk, call)
+            if slots[slot][1].done:
+                finish(slot)
+    return outcomes  # type: ignore[return-value]
