@@ -11,6 +11,7 @@ the measured camera steps per trial).
     python benchmarks/study_profile.py                                  # this checkout only
     python benchmarks/study_profile.py --baseline f612ed0               # side by side with a commit
     python benchmarks/study_profile.py --overrides experiment=table2_quick augment=dabi --steps 300
+    python benchmarks/study_profile.py --baseline f612ed0 --this trainer.fused_optimizer=true eval.envs=8
 
 ``--baseline REV`` exports REV with ``git archive`` into a temporary directory and runs the same
 profile there in a subprocess (its own code and configs), then prints both columns and their
@@ -270,12 +271,12 @@ def full_job(p: dict, eval_steps_per_trial: float) -> dict[str, float]:
     return out
 
 
-def run_child(code_root: Path, args, extra_env: dict | None = None) -> dict:
+def run_child(code_root: Path, args, extra: list[str] | None = None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(code_root), OMP_NUM_THREADS=str(args.threads),
-               MKL_NUM_THREADS=str(args.threads), **(extra_env or {}))
+               MKL_NUM_THREADS=str(args.threads))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(code_root), "--steps", str(args.steps),
            "--trials", str(args.trials), "--objects", str(args.objects), "--threads", str(args.threads),
-           *(["--cache", str(Path(args.cache).resolve())] if args.cache else []), "--overrides", *args.overrides]
+           *(["--cache", str(Path(args.cache).resolve())] if args.cache else []), "--overrides", *args.overrides, *(extra or [])]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=str(code_root))
     if proc.returncode != 0:
         sys.exit(f"profile of {code_root} failed:\n{proc.stderr[-4000:]}")
@@ -346,6 +347,9 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=1, help="trials per object measured")
     ap.add_argument("--objects", type=int, default=2, help="objects measured")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--this", nargs="*", default=[],
+                    help="overrides for this checkout only (options the baseline lacks), e.g. "
+                         "trainer.fused_optimizer=true eval.envs=8")
     ap.add_argument("--baseline", default=None, help="a git revision to profile side by side (e.g. f612ed0)")
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--json", action="store_true", help="print the raw profile as JSON too")
@@ -358,7 +362,9 @@ def main() -> None:
         print(json.dumps(profile_here(args.overrides, args.steps, args.trials, args.objects, args.threads, cache)))
         return
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"study profile: overrides {' '.join(args.overrides)}; {args.threads} torch thread(s); "
+    print(f"study profile: overrides {' '.join(args.overrides)}"
+          + (f" (this checkout also: {' '.join(args.this)})" if args.this else "")
+          + f"; {args.threads} torch thread(s); "
           f"{os.cpu_count()} cores, load average {load:.2f} at start; CPU seconds of the main thread")
     with tempfile.TemporaryDirectory() as tmp:
         trees = {}
@@ -368,7 +374,7 @@ def main() -> None:
         runs: dict[str, list] = {n: [] for n in trees}
         for _ in range(args.repeats):
             for name, tree in trees.items():
-                runs[name].append(run_child(tree, args))
+                runs[name].append(run_child(tree, args, args.this if name == "this" else None))
         columns = {n: best_of(r) for n, r in runs.items()}
     print_table(columns)
     if args.json:
