@@ -5,8 +5,9 @@ accelerator: cpu
 devices: 1
 strategy: auto
 # fp32. bf16-mixed (autocast) changes the numbers and pays only where the CPU has native bf16
-# (AVX512-BF16 / AMX): measured 1.07x at table2_quick's shapes on such a CPU, and about 11x SLOWER
-# on an AVX2-only one (benchmarks/train_step.py prints it for this machine).
+# (AVX512-BF16 / AMX): on such a CPU (1 thread) 1.07x at table2_quick's shapes and 1.5x at the
+# paper's (benchmarks/vs_lerobot.py), but about 11x SLOWER on an AVX2-only one
+# (benchmarks/train_step.py prints it for this machine).
 precision: 32-true
 budget: steps             # steps: stop at max_steps | epochs: stop after `epochs` passes over the method's data
 max_steps: 2000           # contract key
