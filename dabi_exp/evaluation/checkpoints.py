@@ -5,6 +5,7 @@
 
 Every results.json gets the protocol fields (added to the schema, nothing removed):
 ``checkpoint_rule`` (the configured rule), ``checkpoint_selected_by`` (last | best_val | step),
+``checkpoint_selection_note`` (best_val: what the selection saw, for table captions),
 ``checkpoint_step`` and ``steps`` (both the optimizer steps behind the evaluated weights; the
 run's total is ``training.optimizer_steps``), ``curve``
 (true for budget-curve points), and ``training`` (budget, planned and actual optimizer steps,
@@ -31,12 +32,23 @@ def curve_dir(eval_dir: Path, step: int) -> Path:
     return Path(eval_dir) / f"step_{int(step)}"
 
 
-def protocol_fields(record: dict, selected: Selected, curve: bool) -> dict:
+SELECTION_NOTES = {
+    "copies": "best_val checkpoint: selected on the validation loss of held-out augmented copies "
+              "(data.split=copies), which are time-shifted near-copies of the training data, "
+              "not held-out demonstrations",
+    "episodes": "best_val checkpoint: selected on the validation loss of held-out demonstrations "
+                "(data.split=episodes)",
+}
+
+
+def protocol_fields(record: dict, selected: Selected, curve: bool, split: str = "episodes") -> dict:
     training = {k: record[k] for k in ("budget", "optimizer_steps", "epochs_run", "epochs_equivalent", "schedule") if k in record}
     fields = {"checkpoint_rule": record.get("checkpoint_rule", "last"), "checkpoint_selected_by": selected.rule,
               "checkpoint_step": selected.step, "steps": selected.step, "curve": curve, "training": training}
     if selected.val_loss is not None:
         fields["checkpoint_val_loss"] = selected.val_loss
+    if selected.rule == "best_val":  # tables must say what the selection saw (report caption)
+        fields["checkpoint_selection_note"] = SELECTION_NOTES[split]
     return fields
 
 
@@ -48,12 +60,13 @@ def evaluate_run(cfg: DictConfig, run_dir: str | Path) -> dict:
     eval_dir = run_dir / "eval"
     record = read_training_record(run_dir)
     primary, curve = TrainingProtocol.from_cfg(cfg).select(record)
+    split = str(cfg.data.get("split", "episodes"))
 
     def run(selected: Selected, out_dir: Path, is_curve: bool) -> dict:
         log.info("Evaluating %s checkpoint at step %d: %s", selected.rule, selected.step, selected.path)
         results = evaluate_checkpoint(selected.path, cfg.source, cfg.eval, out_dir,
                                       method=str(cfg.method), seed=int(cfg.seed))
-        results.update(protocol_fields(record, selected, is_curve))
+        results.update(protocol_fields(record, selected, is_curve, split))
         write_results(results, out_dir / "results.json")
         return results
 
@@ -61,7 +74,7 @@ def evaluate_run(cfg: DictConfig, run_dir: str | Path) -> dict:
     for point in curve:
         if point.step == primary.step:  # the same optimizer step: the same weights, same rollouts
             same = copy.deepcopy(results)
-            same.update(protocol_fields(record, point, True))
+            same.update(protocol_fields(record, point, True, split))
             write_results(same, curve_dir(eval_dir, point.step) / "results.json")
         else:
             run(point, curve_dir(eval_dir, point.step), True)

@@ -22,6 +22,7 @@ from dabi_exp.report.checkpoints import (
 )
 from dabi_exp.report.paper import PAPER_METHOD_SHORT, PAPER_TABLE2, PAPER_TRIALS_PER_OBJECT
 from dabi_exp.report.plots import render_budget_curve, render_seed_plot
+from dabi_exp.report.protocol_notes import selection_notes
 from dabi_exp.report.results import STAGES, atomic_write_bytes, atomic_write_text
 from dabi_exp.report.seeds import MethodSeeds, format_comparisons_csv, format_summary_csv
 from dabi_exp.report.statistics import MAX_EXACT_SEEDS, N_BOOTSTRAP, N_PERMUTATIONS
@@ -81,7 +82,7 @@ def _caption_lines(col: Collection) -> list[str]:
         "objects evaluated (the paper's mean over the same objects). table2.csv holds the values "
         "pooled over all trials of all seeds."
         ),
-    ]
+    ] + selection_notes(col.runs)  # e.g. best-val on near-copies of the training data
 
 
 # --------------------------------------------------------------------------- seed-level numbers
