@@ -24,7 +24,9 @@ CONFIG_NAME = "config_resolved.yaml"
 RUNTIME_KEYS = ("resume", "threads", "cache_dir", "data.num_workers", "trainer.enable_progress_bar",
                 "trainer.progress_refresh_rate", "logger")
 # Keys a resumed run may change: train longer, evaluate differently (compared for skipping only).
-RESUMABLE_KEYS = ("trainer.max_steps", "eval")
+RESUMABLE_KEYS = ("trainer.max_steps", "trainer.epochs", "eval")
+# What the run recorded after training (pipeline.record_training_run), not configuration.
+RECORD_KEYS = ("training_run",)
 
 FRESH, RESUME, SKIP = "fresh", "resume", "skip"
 
@@ -85,12 +87,12 @@ def plan_run(cfg: DictConfig, run_dir: str | Path) -> str:
     if not isinstance(old, dict):
         raise ValueError(f"{saved}: not a config mapping; use a new run dir or resume=false")
     new = OmegaConf.to_container(cfg, resolve=True)
-    differ = config_differences(old, new, RUNTIME_KEYS + RESUMABLE_KEYS)
+    differ = config_differences(old, new, RUNTIME_KEYS + RESUMABLE_KEYS + RECORD_KEYS)
     if differ:
         raise ValueError(
             f"{run_dir} holds another experiment: {len(differ)} key(s) differ from its {CONFIG_NAME}: "
             + "; ".join(differ) + ". Use another run dir (hydra.run.dir / hydra.sweep.dir), or resume=false "
             "to train from scratch over it")
-    if (run_dir / RESULTS_RELPATH).is_file() and not config_differences(old, new, RUNTIME_KEYS):
+    if (run_dir / RESULTS_RELPATH).is_file() and not config_differences(old, new, RUNTIME_KEYS + RECORD_KEYS):
         return SKIP
     return RESUME

@@ -67,3 +67,18 @@ def test_bad_resume_value_names_the_key(tmp_path):
 def test_differences_name_added_and_removed_keys():
     assert config_differences({"a": {"b": 1}}, {"a": {"b": 1, "c": 2}}) == ["a.c: (absent) -> 2"]
     assert config_differences({"a": 1, "x": 1}, {"a": 1}, ignore=("x",)) == []
+
+
+def test_the_training_record_in_config_resolved_is_not_configuration(tmp_path):
+    import yaml
+
+    write_resolved_config(_job(), tmp_path)
+    saved = yaml.safe_load((tmp_path / "config_resolved.yaml").read_text())
+    saved["training_run"] = {"optimizer_steps": 2000, "epochs_run": 1}  # as record_training_run adds
+    (tmp_path / "config_resolved.yaml").write_text(yaml.safe_dump(saved))
+    assert plan_run(_job(), tmp_path) == RESUME
+    _finish(tmp_path)
+    assert plan_run(_job(), tmp_path) == SKIP
+    assert plan_run(_job(["trainer.epochs=5"]), tmp_path) == RESUME  # more epochs: train on
+    with pytest.raises(ValueError, match=r"trainer.budget: 'steps' -> 'epochs'"):
+        plan_run(_job(["trainer.budget=epochs", "trainer.epochs=5"]), tmp_path)
