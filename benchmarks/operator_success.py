@@ -7,15 +7,14 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 from omegaconf import OmegaConf
 
+from dabi_exp.conf import CONF_DIR
 from dabi_exp.objects import ALL_OBJECTS, STAGES
 from dabi_exp.source.sim.teleop import Teleop
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
@@ -24,7 +23,7 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--objects", default=",".join(ALL_OBJECTS))
     args = ap.parse_args()
-    cfg = OmegaConf.load(ROOT / "conf/source/sim.yaml")
+    cfg = OmegaConf.load(CONF_DIR / "source" / "sim.yaml")
     rig = Teleop(cfg)
     print(f"{'object':14s} " + " ".join(f"{s:>5s}" for s in STAGES) + "  total  track_rad  force_ratio  s/demo")
     t_all = time.time()

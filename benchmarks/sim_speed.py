@@ -13,11 +13,11 @@ from pathlib import Path
 import pybullet as p
 from omegaconf import OmegaConf
 
+from dabi_exp.conf import CONF_DIR
 from dabi_exp.recording import save_episode
 from dabi_exp.source.sim.recorder import to_episode
 from dabi_exp.source.sim.teleop import Teleop, force_ratio, home_channels, tracking_error
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def physics_only(cfg, n: int = 5000) -> float:
@@ -52,7 +52,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-large", action="store_true", help="skip the 240x320 run")
     args = ap.parse_args()
-    cfg = OmegaConf.load(ROOT / "conf/source/sim.yaml")
+    cfg = OmegaConf.load(CONF_DIR / "source" / "sim.yaml")
     print(f"physics only (stepSimulation, scene at rest): {physics_only(cfg):,.0f} steps/s")
     r, t_run, _ = demo(cfg, args.object, args.seed, render=False, save=False)
     sim_s = float(r.robot_t[-1])

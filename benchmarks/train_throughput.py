@@ -26,10 +26,10 @@ import torch
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
+from dabi_exp.conf import CONF_DIR
 from dabi_exp.policy import BiActLightningModule, BiActPolicy
 from dabi_exp.source.synthetic import synthetic_episode
 
-ROOT = Path(__file__).resolve().parents[1]
 IMAGE_SHAPE = (96, 128)
 BATCH = 8
 
@@ -143,7 +143,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         small_dm = None
         for name in args.models:
-            cfg = OmegaConf.to_container(OmegaConf.load(ROOT / "conf/model" / f"{name}.yaml"), resolve=True)
+            cfg = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "model" / f"{name}.yaml"), resolve=True)
             steps = args.steps if name == "bi_act_small" else max(3, args.steps // 5)
             dm = make_datamodule(cfg["chunk_size"], args.on_disk, Path(tmp) / name)
             if name == "bi_act_small":

@@ -52,7 +52,7 @@ def evaluate(cfg: DictConfig) -> dict:
     return results
 
 
-@hydra.main(config_path="../conf", config_name="evaluate", version_base="1.3")
+@hydra.main(config_path="conf", config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
         evaluate(cfg)

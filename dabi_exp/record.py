@@ -22,7 +22,7 @@ def record(cfg: DictConfig) -> str:
     return summarize(root, episodes, load_dataset_info(root))
 
 
-@hydra.main(config_path="../conf", config_name="record", version_base="1.3")
+@hydra.main(config_path="conf", config_name="record", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
         print(record(cfg))

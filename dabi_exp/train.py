@@ -19,7 +19,7 @@ from dabi_exp.recording import RecordingError
 log = logging.getLogger(__name__)
 
 
-@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+@hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
         run_pipeline(cfg, HydraConfig.get().runtime.output_dir)

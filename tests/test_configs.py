@@ -1,15 +1,15 @@
 """The real configs compose, with CPU-sized overrides, and bad choices fail at start."""
 
-from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
+from dabi_exp.conf import CONF_DIR
 from dabi_exp.pipeline import build_augmenter, check_config
 
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
+CONF = str(CONF_DIR)
 
 
 def make_cfg(overrides=(), name="config"):

@@ -1,13 +1,13 @@
 """Training: overfitting, train_policy outputs (metrics.csv, checkpoints), resume, determinism,
 checkpoint round-trip to load_policy."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 from omegaconf import OmegaConf
 
+from dabi_exp.conf import CONF_DIR, compose_config
 from dabi_exp.policy import BiActLightningModule, load_policy, train_policy
 from dabi_exp.policy.synthetic import SyntheticChunkDataset, SyntheticDataModule
 
@@ -25,7 +25,7 @@ def _restore_torch_determinism():
 
 
 def make_cfg(max_steps=6, seed=0, **trainer_over):
-    tr = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf/trainer/cpu.yaml")
+    tr = compose_config(overrides=["trainer=cpu"]).trainer
     tr.max_steps = max_steps
     tr.val_check_interval = 3
     tr.log_every_n_steps = 1
@@ -168,7 +168,7 @@ def test_real_config_groups_compose_and_validate():
     from dabi_exp.policy import BiActConfig
     from dabi_exp.policy.training import validate_trainer_cfg
 
-    conf = str(Path(__file__).resolve().parents[1] / "conf")
+    conf = str(CONF_DIR)
     with initialize_config_dir(config_dir=conf, version_base="1.3"):
         for model in ("bi_act", "bi_act_small"):
             for trainer in ("cpu", "gpu", "ddp"):

@@ -7,11 +7,12 @@ import textwrap
 import pytest
 from omegaconf import OmegaConf
 
+from dabi_exp.conf import CONF_DIR
 from dabi_exp.recording import RecordingError, load_dataset
 from dabi_exp.source import prepare_recordings, source_hash
 from dabi_exp.source.synthetic import write_synthetic_dataset
 
-REPO_CONF = "conf/source/sim.yaml"
+REPO_CONF = CONF_DIR / "source" / "sim.yaml"
 
 
 def tiny_sim_cfg():

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from dabi_exp.objects import OBJECTS, STAGES
-from dabi_exp.report.results import write_results
+from dabi_exp.results import write_results
 
 
 # how far a trial got: 0 = nothing, 1 = open, ..., 5 = close (full task)

@@ -1,10 +1,10 @@
 """Shared helpers of the sim tests: the real conf/source/sim.yaml at CPU-test sizes."""
 
-from pathlib import Path
-
 from omegaconf import OmegaConf
 
-CONF = Path(__file__).resolve().parents[1] / "conf" / "source" / "sim.yaml"
+from dabi_exp.conf import CONF_DIR
+
+CONF = CONF_DIR / "source" / "sim.yaml"
 
 
 def sim_cfg(height: int = 24, width: int = 32, **overrides):

@@ -18,7 +18,7 @@ from tqdm import tqdm
 from dabi_exp.evaluation.rollout import run_trial
 from dabi_exp.evaluation.video import RolloutVideo
 from dabi_exp.objects import OBJECTS, check_object_names
-from dabi_exp.report.results import write_results
+from dabi_exp.results import write_results
 
 log = logging.getLogger(__name__)
 

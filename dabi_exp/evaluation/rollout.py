@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dabi_exp.objects import STAGES
-from dabi_exp.report.results import make_cumulative
+from dabi_exp.results import make_cumulative
 
 log = logging.getLogger(__name__)
 

@@ -1,6 +1,7 @@
-"""Results files, aggregation and Table II reports (DESIGN.md §7).
+"""Aggregation and Table II reports of results files.
 
-- :mod:`.results`: the ``eval/results.json`` schema (validate / make_cumulative / write / load);
+- :mod:`dabi_exp.results` (beside :mod:`dabi_exp.recording`, shared by evaluation and report):
+  the ``eval/results.json`` schema (validate / make_cumulative / write / load), re-exported here;
 - :mod:`.paper`: the paper's Table II as data;
 - :mod:`.aggregate`: run / sweep dirs -> :class:`~.aggregate.Collection` (numbers, problems);
 - :mod:`.render`: table2.md / .csv / .tex / .png;
@@ -9,7 +10,7 @@
 
 from dabi_exp.report.aggregate import Collection, collect, wilson_interval
 from dabi_exp.report.render import format_markdown, run_table, write_tables
-from dabi_exp.report.results import (
+from dabi_exp.results import (
     STAGES,
     load_results,
     make_cumulative,

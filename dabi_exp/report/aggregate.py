@@ -22,7 +22,7 @@ from pathlib import Path
 
 from dabi_exp.objects import ALL_OBJECTS, OBJECTS
 from dabi_exp.report.paper import PAPER_COLUMNS, PAPER_TABLE2, paper_row
-from dabi_exp.report.results import RESULTS_RELPATH, STAGES, load_results
+from dabi_exp.results import RESULTS_RELPATH, STAGES, load_results
 
 GROUPS: tuple[str, ...] = ("trained", "untrained", "all")
 Z_95 = 1.959963984540054  # two-sided 95% normal quantile

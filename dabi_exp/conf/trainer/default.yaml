@@ -1,5 +1,7 @@
-# Lightning Trainer on CPU (trainer=cpu; the default). Keys are lightning.pytorch.Trainer arguments;
-# train_policy adds callbacks (checkpoints, progress bar), the metrics.csv logger and default_root_dir.
+# Lightning Trainer settings every trainer choice starts from (trainer=cpu|gpu|ddp extend it with
+# `defaults: [default]` and change only what differs). Keys are lightning.pytorch.Trainer
+# arguments; train_policy adds callbacks (checkpoints, progress bar), the metrics.csv logger and
+# default_root_dir.
 _target_: lightning.pytorch.Trainer
 accelerator: cpu
 devices: 1

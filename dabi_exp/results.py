@@ -1,4 +1,5 @@
-"""``eval/results.json``: the per-run evaluation results (DESIGN.md §7, contract).
+"""``eval/results.json``: the per-run evaluation results, a contract between evaluation (which
+writes it) and report (which reads it), so it lives beside :mod:`dabi_exp.recording`.
 
 Schema::
 
@@ -19,7 +20,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from dabi_exp.atomic_io import atomic_write_bytes, atomic_write_text  # noqa: F401 (re-exported)
+from dabi_exp.atomic_io import atomic_write_text
 from dabi_exp.objects import ALL_OBJECTS, OBJECTS
 from dabi_exp.objects import STAGES as _STAGES
 

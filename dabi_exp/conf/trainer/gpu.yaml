@@ -1,17 +1,12 @@
-# One GPU (trainer=gpu).
-_target_: lightning.pytorch.Trainer
+# One GPU (trainer=gpu): trainer/default.yaml with GPU-sized steps and validation.
+defaults:
+  - default
+  - _self_
+
 accelerator: gpu
-devices: 1
-strategy: auto
 precision: bf16-mixed     # 32-true for bit-comparable runs
 max_steps: 20000          # contract key
-max_epochs: null
 val_check_interval: 1000
-check_val_every_n_epoch: null
 limit_val_batches: 200
-num_sanity_val_steps: 0
-gradient_clip_val: 10.0
 log_every_n_steps: 50
-enable_progress_bar: true
-deterministic: false
 benchmark: true           # cudnn autotune: fixed image size
