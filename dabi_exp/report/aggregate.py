@@ -1,8 +1,7 @@
-"""Aggregate run / sweep directories into Table II numbers.
+"""Table II numbers from the runs that :mod:`dabi_exp.report.discovery` found.
 
-A *run dir* holds ``eval/results.json`` (and ``.hydra/``, ``config_resolved.yaml``, ...). A *sweep
-dir* (``hydra.sweep.dir``) holds ``multirun.yaml`` and one job dir per job. Jobs that produced no
-valid results are named in :attr:`Collection.problems` and the rest is still tabled.
+Jobs that produced no valid results are named in :attr:`Collection.problems` and the rest is still
+tabled.
 
 Numbers:
 - per method × object, stage % *pooled* over every trial of every run (the CSV values), and per
@@ -21,12 +20,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dabi_exp.objects import ALL_OBJECTS, OBJECTS
+from dabi_exp.report.discovery import Run, find_runs
 from dabi_exp.report.paper import PAPER_COLUMNS, PAPER_TABLE2, paper_row
-from dabi_exp.results import RESULTS_RELPATH, STAGES, load_results
+from dabi_exp.results import STAGES
 
 GROUPS: tuple[str, ...] = ("trained", "untrained", "all")
 Z_95 = 1.959963984540054  # two-sided 95% normal quantile
-_MAX_DEPTH = 4  # how deep below a sweep dir job dirs are looked for (nested hydra.sweep.subdir)
 
 
 def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
@@ -51,23 +50,6 @@ def _std(xs: list[float]) -> float | None:
         return None
     m = _mean(xs)
     return math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1))
-
-
-@dataclass
-class Run:
-    """One valid results.json."""
-
-    path: Path  # the results.json
-    job_dir: Path
-    method: str
-    seed: int
-    data: dict
-
-    def object_entry(self, obj: str) -> dict | None:
-        for entry in self.data["objects"]:
-            if entry["object"] == obj:
-                return entry
-        return None
 
 
 @dataclass
@@ -154,115 +136,6 @@ class Collection:
         return not self.runs
 
 
-# --------------------------------------------------------------------------- discovery
-
-
-def _is_job_dir(path: Path) -> bool:
-    return (
-        (path / RESULTS_RELPATH).is_file()
-        or (path / ".hydra").is_dir()
-        or (path / "config_resolved.yaml").is_file()
-    )
-
-
-def _find_job_dirs(sweep: Path) -> list[Path]:
-    found: list[Path] = []
-
-    def walk(d: Path, depth: int) -> None:
-        try:
-            children = sorted(p for p in d.iterdir() if p.is_dir() and not p.name.startswith("."))
-        except OSError:
-            return
-        for child in children:
-            if _is_job_dir(child):
-                found.append(child)
-            elif depth < _MAX_DEPTH:
-                walk(child, depth + 1)
-
-    walk(sweep, 1)
-    return found
-
-
-def _read_yaml(path: Path):
-    import yaml
-
-    try:
-        with open(path, encoding="utf-8") as f:
-            return yaml.safe_load(f)
-    except Exception:  # noqa: BLE001 - unreadable yaml only loses a hint
-        return None
-
-
-def _job_overrides(job: Path) -> list[str] | None:
-    data = _read_yaml(job / ".hydra" / "overrides.yaml")
-    if isinstance(data, list) and all(isinstance(x, str) for x in data):
-        return data
-    return None
-
-
-def _expected_jobs(sweep: Path) -> list[list[str]] | None:
-    """Override lists of every job the BasicSweeper would launch, from multirun.yaml; None when
-    that can't be worked out (other sweeper, unparsable overrides)."""
-    cfg = _read_yaml(sweep / "multirun.yaml")
-    try:
-        hydra_cfg = cfg["hydra"]
-        target = str((hydra_cfg.get("sweeper") or {}).get("_target_", ""))
-        if not target.endswith("BasicSweeper"):
-            return None
-        from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-        from hydra.core.override_parser.overrides_parser import OverridesParser
-
-        params = (hydra_cfg.get("sweeper") or {}).get("params") or {}
-        args = [f"{k}={v}" for k, v in params.items()]
-        args += list((hydra_cfg.get("overrides") or {}).get("task") or [])
-        overrides = OverridesParser.create().parse_overrides(args)
-        batches = BasicSweeper.split_arguments(overrides, None)
-        return [list(job) for batch in batches for job in batch]
-    except Exception:  # noqa: BLE001 - no expected-job check then
-        return None
-
-
-def _describe(job: Path) -> str:
-    overrides = _job_overrides(job)
-    return f"{job} ({' '.join(overrides)})" if overrides else str(job)
-
-
-def _why_no_results(job: Path) -> str:
-    for cfg_path in (job / "config_resolved.yaml", job / ".hydra" / "config.yaml"):
-        cfg = _read_yaml(cfg_path)
-        if isinstance(cfg, dict):
-            ev = cfg.get("eval")
-            if isinstance(ev, dict) and ev.get("enabled") is False:
-                return f"no {RESULTS_RELPATH.as_posix()}: evaluation disabled (eval.enabled=false)"
-            break
-    if (job / "checkpoints" / "last.ckpt").is_file():
-        return (
-            f"no {RESULTS_RELPATH.as_posix()} although checkpoints/last.ckpt exists "
-            "(evaluation failed or is still running)"
-        )
-    return (
-        f"no {RESULTS_RELPATH.as_posix()} and no checkpoints/last.ckpt "
-        "(job failed or is still running)"
-    )
-
-
-def _load_job(job: Path, root: Path, runs: list[Run], problems: list[str], seen: set) -> None:
-    path = job / RESULTS_RELPATH
-    key = path.resolve()
-    if key in seen:
-        return
-    seen.add(key)
-    if not path.is_file():
-        problems.append(f"{_describe(job)}: {_why_no_results(job)}")
-        return
-    try:
-        data = load_results(path)
-    except (ValueError, OSError) as e:
-        problems.append(f"{_describe(job)}: invalid results: {e}")
-        return
-    runs.append(Run(path=path, job_dir=job, method=data["method"], seed=data["seed"], data=data))
-
-
 def collect(dirs: Iterable) -> Collection:
     """Aggregate run dirs, sweep dirs (or results.json files) into a :class:`Collection`.
 
@@ -270,54 +143,7 @@ def collect(dirs: Iterable) -> Collection:
     results.json, or a job listed in multirun.yaml without a job dir becomes a line in
     ``problems`` (which dir, why) and everything else is still tabled.
     """
-    runs: list[Run] = []
-    problems: list[str] = []
-    seen: set = set()
-    for d in dirs:
-        d = Path(d)
-        if not d.exists():
-            problems.append(f"{d}: does not exist")
-            continue
-        if d.is_file():
-            if d.name == RESULTS_RELPATH.name and d.parent.name == RESULTS_RELPATH.parent.name:
-                _load_job(d.parent.parent, d.parent.parent, runs, problems, seen)
-            elif d.resolve() not in seen:  # a results file somewhere else
-                seen.add(d.resolve())
-                try:
-                    data = load_results(d)
-                except (ValueError, OSError) as e:
-                    problems.append(f"{d}: invalid results: {e}")
-                else:
-                    runs.append(Run(d, d.parent, data["method"], data["seed"], data))
-            continue
-        if _is_job_dir(d) and not (d / "multirun.yaml").is_file():
-            _load_job(d, d, runs, problems, seen)
-            continue
-        jobs = _find_job_dirs(d)
-        if not jobs and not (d / "multirun.yaml").is_file():
-            problems.append(
-                f"{d}: neither a run dir (no {RESULTS_RELPATH.as_posix()}, .hydra/ or "
-                "config_resolved.yaml) nor a sweep dir (no job subdirs, no multirun.yaml)"
-            )
-            continue
-        for job in jobs:
-            _load_job(job, d, runs, problems, seen)
-        expected = _expected_jobs(d)
-        if expected is not None:
-            present = [_job_overrides(j) for j in jobs]
-            present_sets = [frozenset(p) for p in present if p is not None]
-            for job_overrides in expected:
-                want = frozenset(job_overrides)
-                if want in present_sets:
-                    present_sets.remove(want)
-                else:
-                    problems.append(
-                        f"{d}: job ({' '.join(job_overrides)}) listed in multirun.yaml has no "
-                        "job dir (not started, or lost)"
-                    )
-        elif not jobs:
-            problems.append(f"{d}: sweep dir has no job dirs yet")
-    return build_collection(runs, problems)
+    return build_collection(*find_runs(dirs))
 
 
 # --------------------------------------------------------------------------- numbers

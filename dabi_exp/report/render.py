@@ -10,10 +10,10 @@ import csv
 import io
 from pathlib import Path
 
+from dabi_exp.atomic_io import atomic_write_bytes, atomic_write_text
 from dabi_exp.objects import OBJECTS
 from dabi_exp.report.aggregate import Collection
 from dabi_exp.report.paper import PAPER_METHOD_SHORT, PAPER_TABLE2, PAPER_TRIALS_PER_OBJECT
-from dabi_exp.atomic_io import atomic_write_bytes, atomic_write_text
 from dabi_exp.results import STAGES
 
 CSV_COLUMNS: tuple[str, ...] = (
