@@ -10,14 +10,12 @@ format so both meet at :func:`load_dataset`::
     <dataset>/episode_0000/cameras/<name>/000000.png ...   or a single video.mp4
 
 Loading validates everything and raises :class:`RecordingError` naming the file and the problem.
-Decoded frames are cached as a uint8 ``.npy`` memmap beside the frames (rebuilt when the source
-files change, written atomically), so training reads frames by index at memory speed.
+Decoded frames go through :mod:`dabi_exp.frame_cache` (a uint8 memmap beside the frames), so
+training reads frames by index at memory speed.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import shutil
 import tempfile
@@ -30,6 +28,7 @@ import numpy as np
 import yaml
 
 from dabi_exp.atomic_io import atomic_write_text, publish_mode
+from dabi_exp.frame_cache import cached_frames, write_frame_cache
 
 FORMAT = "dabi-recording/1"
 JOINTS: tuple[str, ...] = ("j0", "j1", "j2", "j3", "gripper")
@@ -45,7 +44,6 @@ VIDEO_NAME = "video.mp4"
 # A measured rate may differ this much (relative) from the declared one before it is an error;
 # real cameras jitter by a few percent, a wrong declaration is off by a factor.
 RATE_TOLERANCE = 0.1
-CACHE_DIRNAME = ".cache"
 
 
 class RecordingError(ValueError):
@@ -164,7 +162,7 @@ def save_episode(episode: Episode, path: str | Path, image_format: str = "png") 
                 if not ok:
                     raise OSError(f"could not write frame {i} of camera {name!r} under {cam_dir}")
             if image_format == "png":  # lossless: the in-memory frames are the decoded frames
-                _write_frame_cache(cam_dir, _frame_files(cam_dir, n, image_format), frames)
+                write_frame_cache(cam_dir, _frame_files(cam_dir, n, image_format), frames)
         if path.exists():
             shutil.rmtree(path)
         os.replace(tmp, path)
@@ -293,40 +291,6 @@ def _frame_files(cam_dir: Path, n: int, suffix: str | None = None) -> list[Path]
     return files
 
 
-def _fingerprint(files: list[Path]) -> str:
-    """Key of the source files: names, sizes and modification times (cheap, no reading)."""
-    h = hashlib.sha256()
-    for f in files:
-        st = f.stat()
-        h.update(f"{f.name}:{st.st_size}:{st.st_mtime_ns};".encode())
-    return h.hexdigest()
-
-
-def _cache_paths(cam_dir: Path) -> tuple[Path, Path]:
-    cache = cam_dir / CACHE_DIRNAME
-    if not os.access(cam_dir, os.W_OK):  # read-only recordings: cache in the user's cache dir
-        key = hashlib.sha256(str(cam_dir.resolve()).encode()).hexdigest()[:16]
-        base = Path(os.environ.get("DABI_CACHE", Path.home() / ".cache" / "dabi_exp"))
-        cache = base / "frames" / key
-    return cache / "frames.npy", cache / "frames.json"
-
-
-def _write_frame_cache(cam_dir: Path, files: list[Path], frames: np.ndarray) -> None:
-    npy, key_file = _cache_paths(cam_dir)
-    npy.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=npy.parent, prefix=".frames.", suffix=".npy")
-    os.close(fd)
-    try:
-        publish_mode(tmp)
-        np.save(tmp, np.ascontiguousarray(frames, dtype=np.uint8))
-        os.replace(tmp, npy)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    atomic_write_text(key_file, json.dumps({"fingerprint": _fingerprint(files),
-                                             "shape": list(frames.shape)}))
-
-
 def _decode_images(cam_dir: Path, files: list[Path]) -> np.ndarray:
     first = None
     out = None
@@ -365,29 +329,15 @@ def _decode_video(video: Path, n_expected: int) -> np.ndarray:
 
 
 def _load_frames(cam_dir: Path, n: int) -> np.memmap:
-    """Memory-map the decoded frames of one camera, decoding (and caching) them if stale."""
+    """Memory-map the decoded frames of one camera (decoded once, then read from the cache)."""
     video = cam_dir / VIDEO_NAME
     if video.is_file():
-        files = [video]
-    else:
-        present = sorted(p for p in cam_dir.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
-        if len(present) != n:
-            raise RecordingError(f"{cam_dir}: {len(present)} frame files but timestamps.csv has {n} rows")
-        files = _frame_files(cam_dir, n)
-    npy, key_file = _cache_paths(cam_dir)
-    key = _fingerprint(files)
-    if npy.is_file() and key_file.is_file():
-        try:
-            cached = json.loads(key_file.read_text())
-            if cached.get("fingerprint") == key:
-                frames = np.load(npy, mmap_mode="r")
-                if list(frames.shape) == cached.get("shape") and frames.shape[0] == n:
-                    return frames
-        except (ValueError, OSError):
-            pass  # a corrupt cache is rebuilt below
-    frames = _decode_video(video, n) if video.is_file() else _decode_images(cam_dir, files)
-    _write_frame_cache(cam_dir, files, frames)
-    return np.load(npy, mmap_mode="r")
+        return cached_frames(cam_dir, [video], n, lambda: _decode_video(video, n))
+    present = sorted(p for p in cam_dir.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    if len(present) != n:
+        raise RecordingError(f"{cam_dir}: {len(present)} frame files but timestamps.csv has {n} rows")
+    files = _frame_files(cam_dir, n)
+    return cached_frames(cam_dir, files, n, lambda: _decode_images(cam_dir, files))
 
 
 def load_episode(path: str | Path, info: dict | None = None) -> Episode:
