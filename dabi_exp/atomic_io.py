@@ -1,10 +1,13 @@
-"""Atomic file writes: a temp file in the same directory, then os.replace, so a reader (or a
-crashed writer) never leaves a half-written file; with concurrent writers the last one wins."""
+"""Atomic writes: a temp file (or directory) in the same directory, fsync, then a rename, so a
+reader never sees (and a crashed writer never leaves) a half-written file or directory; with
+concurrent file writers the last one wins."""
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -44,3 +47,49 @@ def atomic_write_bytes(path, data: bytes) -> Path:
 
 def atomic_write_text(path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _fsync_tree(root: Path) -> None:
+    """fsync every file and directory below ``root`` (then ``root``), so a rename that publishes
+    ``root`` never exposes entries whose data is still only in the page cache."""
+    for dirpath, _dirnames, filenames in os.walk(root, topdown=False):
+        for name in filenames:
+            fd = os.open(os.path.join(dirpath, name), os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        _fsync_dir(dirpath)
+
+
+def _fsync_dir(path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextmanager
+def atomic_directory(path, replace: bool = False):
+    """Build a directory in a sibling temp dir (yielded as a Path) and publish it at ``path`` by a
+    rename when the block succeeds; on any error the temp dir is removed and ``path`` is left as
+    it was. An existing ``path`` must be empty, unless ``replace=True`` (then it is removed just
+    before the rename; a directory can't be renamed over a non-empty one)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
+    try:
+        publish_mode(tmp, directory=True)
+        yield tmp
+        _fsync_tree(tmp)
+        if path.exists():
+            if replace:
+                shutil.rmtree(path)
+            else:
+                path.rmdir()  # OSError when not empty: never silently drop someone's data
+        os.replace(tmp, path)
+        _fsync_dir(path.parent)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -16,9 +16,6 @@ training reads frames by index at memory speed.
 
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,7 +24,7 @@ import cv2
 import numpy as np
 import yaml
 
-from dabi_exp.atomic_io import atomic_write_text, publish_mode
+from dabi_exp.atomic_io import atomic_directory, atomic_write_text
 from dabi_exp.frame_cache import cached_frames, write_frame_cache
 
 FORMAT = "dabi-recording/1"
@@ -134,10 +131,7 @@ def save_episode(episode: Episode, path: str | Path, image_format: str = "png") 
     if image_format not in ("png", "jpg"):
         raise ValueError(f"save_episode: image_format must be 'png' or 'jpg', got {image_format!r}")
     _check_arrays(episode, where=str(path))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
-    try:
-        publish_mode(tmp, directory=True)
+    with atomic_directory(path, replace=True) as tmp:
         meta = _plain(dict(episode.meta))
         (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
         table = np.column_stack(
@@ -163,12 +157,6 @@ def save_episode(episode: Episode, path: str | Path, image_format: str = "png") 
                     raise OSError(f"could not write frame {i} of camera {name!r} under {cam_dir}")
             if image_format == "png":  # lossless: the in-memory frames are the decoded frames
                 write_frame_cache(cam_dir, _frame_files(cam_dir, n, image_format), frames)
-        if path.exists():
-            shutil.rmtree(path)
-        os.replace(tmp, path)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return path
 
 

@@ -12,7 +12,7 @@ from dabi_exp.recording import RecordingError, load_dataset
 from dabi_exp.source import prepare_recordings, source_hash
 from dabi_exp.source.synthetic import write_synthetic_dataset
 
-REPO_CONF = CONF_DIR / "source" / "sim.yaml"
+REPO_CONF = str(CONF_DIR / "source" / "sim.yaml")
 
 
 def tiny_sim_cfg():

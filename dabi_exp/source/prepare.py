@@ -10,16 +10,13 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 from filelock import FileLock
 from omegaconf import DictConfig, OmegaConf
 
 import dabi_exp
-from dabi_exp.atomic_io import publish_mode
+from dabi_exp.atomic_io import atomic_directory
 from dabi_exp.recording import RecordingError, load_dataset_info
 
 log = logging.getLogger(__name__)
@@ -78,9 +75,7 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
                 f"config, hash {key}); choose an empty directory or remove it")
         from dabi_exp.source.sim.recorder import record_sim_dataset  # pybullet only when needed
 
-        tmp = Path(tempfile.mkdtemp(dir=root.parent, prefix=f".{root.name}.", suffix=".tmp"))
-        try:
-            publish_mode(tmp, directory=True)
+        with atomic_directory(root) as tmp:  # root, if it exists, is empty (checked above)
             record_sim_dataset(source_cfg, tmp, progress=progress)
             info_path = tmp / "dataset.yaml"
             info = load_dataset_info(tmp)
@@ -89,11 +84,5 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
 
             info_path.write_text(yaml.safe_dump(info, sort_keys=False))
             (tmp / "source_config.yaml").write_text(OmegaConf.to_yaml(source_cfg, resolve=True))
-            if root.exists():
-                root.rmdir()
-            os.replace(tmp, root)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
     log.info("Recorded %s (source hash %s)", root, key)
     return root

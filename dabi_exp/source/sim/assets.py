@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pybullet as p
 
+from dabi_exp.atomic_io import atomic_write_text
 from dabi_exp.objects import OBJECTS
 
 from . import kinematics as K
@@ -102,10 +103,7 @@ def arm_urdf_path() -> str:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"omx_{digest}.urdf"
     if not path.exists():
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
+        atomic_write_text(path, text)
     return str(path)
 
 
