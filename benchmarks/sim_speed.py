@@ -16,8 +16,8 @@ from omegaconf import OmegaConf
 from dabi_exp.conf import CONF_DIR
 from dabi_exp.recording import save_episode
 from dabi_exp.source.sim.recorder import to_episode
-from dabi_exp.source.sim.teleop import Teleop, force_ratio, home_channels, tracking_error
-
+from dabi_exp.source.sim.rig import home_channels
+from dabi_exp.source.sim.teleop import Teleop, force_ratio, tracking_error
 
 
 def physics_only(cfg, n: int = 5000) -> float:

@@ -11,7 +11,6 @@ from .control import JointObserver, encoder, follower_ref
 from .rig import SimRig
 from .scene import CAMERA_NAMES, channel_limits
 from .stages import empty_stages, update_stages
-from .teleop import home_channels, object_placement
 
 
 @dataclass
@@ -58,10 +57,8 @@ class PutInDrawerEnv(SimRig):
         from dabi_exp.objects import check_object_names
 
         check_object_names([object_name], "PutInDrawerEnv.reset")
-        xy, yaw = object_placement(self.cfg.scene, seed)
-        th0 = home_channels()
+        self.place_object(object_name, seed)
         sc = self.scene
-        sc.build(object_name, xy, yaw, th0)
         self.object_name = object_name
         q6, _ = sc.read()
         grav = sc.gravity(q6)

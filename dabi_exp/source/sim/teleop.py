@@ -3,40 +3,16 @@ four-channel bilateral control at the robot rate, cameras at the camera rate."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import kinematics as K
 from .control import JointObserver, LeaderModel, bilateral_refs, encoder
-from .operator import ScriptedOperator, ik_down
-from .rig import SimRig
+from .operator import ScriptedOperator
+from .rig import HOME_GRIP, HOME_XYZ, SimRig, u64
 from .scene import CAMERA_NAMES
 from .stages import empty_stages, update_stages
-
-HOME_XYZ = (0.14, 0.0, 0.12)  # tool point at the start of every demo / rollout
-HOME_GRIP = -0.008
-
-
-def _u64(seed: int) -> int:
-    """Any int seed (negative too) as a SeedSequence-friendly non-negative int."""
-    return int(seed) & 0xFFFFFFFFFFFFFFFF
-
-
-def home_channels() -> np.ndarray:
-    return np.append(ik_down(HOME_XYZ), HOME_GRIP)
-
-
-def object_placement(scene_cfg, seed: int) -> tuple[tuple[float, float], float]:
-    """Object (x, y) and yaw for ``seed``: nominal position + uniform jitter (its own stream, so
-    demos and evaluation rollouts with one seed put the object in the same place)."""
-    rng = np.random.default_rng([_u64(seed), 7])
-    j = float(scene_cfg.object_jitter)
-    x0, y0 = (float(v) for v in scene_cfg.object_xy)
-    dx, dy = rng.uniform(-j, j, 2)
-    yaw = float(rng.uniform(-1, 1) * float(scene_cfg.yaw_jitter))
-    return (x0 + float(dx), y0 + float(dy)), yaw
 
 
 @dataclass
@@ -81,10 +57,8 @@ class Teleop(SimRig):
         """Record one demo. ``hand(t, θ_l, ω_l) -> torque[5]`` and ``start`` (5 channels) replace
         the scripted operator and the home pose (for tests); then ``max_seconds`` is required."""
         cfg, prm, sc, dt = self.cfg, self.params, self.scene, self.dt
-        rng = np.random.default_rng([_u64(seed), 11])
-        xy, yaw = object_placement(cfg.scene, seed)
-        th0 = home_channels() if start is None else np.asarray(start, dtype=float)
-        sc.build(object_name, xy, yaw, th0)
+        rng = np.random.default_rng([u64(seed), 11])
+        xy, yaw, th0 = self.place_object(object_name, seed, start)
         lead_cfg = cfg.control.leader
         leader = LeaderModel(lead_cfg.inertia, lead_cfg.damping, K.LOWER, K.UPPER, th0, dt)
         if hand is None:
@@ -103,7 +77,7 @@ class Teleop(SimRig):
         obs_l.reset_bias(np.zeros(5), np.zeros(5))
         cmd_f, cmd_l = grav.copy(), np.zeros(5)
         duration = total if max_seconds is None else min(total, float(max_seconds))
-        n = int(math.floor(duration / dt / self.ratio)) * self.ratio + 1  # ends on a frame tick
+        n = self.frame_aligned_ticks(duration)
         L = np.empty((n, 15), np.float32)
         F = np.empty((n, 15), np.float32)
         n_frames = (n - 1) // self.ratio + 1
