@@ -26,6 +26,7 @@ def _restore_torch_determinism():
 
 def make_cfg(max_steps=6, seed=0, **trainer_over):
     tr = compose_config(overrides=["trainer=cpu"]).trainer
+    OmegaConf.set_struct(tr, False)  # tests add keys the real config lacks
     tr.max_steps = max_steps
     tr.val_check_interval = 3
     tr.log_every_n_steps = 1
