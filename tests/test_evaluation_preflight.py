@@ -53,12 +53,11 @@ def test_a_mismatch_fails_naming_it(env, policy, match):
 
 def test_evaluate_checkpoint_refuses_frames_of_another_size(tmp_path):
     # the probe: a 24x32 checkpoint against a sim rendering 48x64 used to give 0 % and exit 0
-    from pathlib import Path
-
     import lightning.pytorch as pl
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
+    from dabi_exp.conf import CONF_DIR
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
     from dabi_exp.policy import BiActLightningModule
     from dabi_exp.policy.synthetic import SyntheticDataModule
@@ -73,7 +72,7 @@ def test_evaluate_checkpoint_refuses_frames_of_another_size(tmp_path):
     ckpt = tmp_path / "last.ckpt"
     trainer.save_checkpoint(ckpt)
     GlobalHydra.instance().clear()
-    conf = Path(__file__).resolve().parents[1] / "conf"
+    conf = CONF_DIR
     with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
         cfg = compose("config", overrides=["source.image.height=48", "source.image.width=64",
                                            "eval.objects=[foam_ball]", "eval.trials=1"])
