@@ -24,10 +24,10 @@ def run_dir_of(checkpoint: Path) -> Path | None:
 
 
 def evaluate(cfg: DictConfig) -> dict:
+    from dabi_exp.config_values import check_seed, check_threads
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
     from dabi_exp.report import run_table
-
-    from dabi_exp.config_values import check_seed, check_threads
+    from dabi_exp.task import Task, check_env_source, env_source_cfg
 
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
@@ -35,22 +35,24 @@ def evaluate(cfg: DictConfig) -> dict:
     if not checkpoint.is_file():
         raise ValueError(f"checkpoint={checkpoint}: no such file")
     run = run_dir_of(checkpoint)
-    source_cfg, method = cfg.source, "policy"
+    source_cfg, method, task_cfg = cfg.source, "policy", cfg.task
     if run is not None and (run / "config_resolved.yaml").is_file():
         trained = OmegaConf.load(run / "config_resolved.yaml")
         method = str(trained.get("method", method))
+        task_cfg = trained.get("task", task_cfg)  # the task the policy was trained for
         if cfg.use_run_source:
             source_cfg = trained.source
-    if str(source_cfg.get("kind")) != "sim":
-        raise ValueError("evaluation rolls out in the sim: use source=sim (this checkpoint was trained "
-                         f"on source={source_cfg.get('kind')}; add use_run_source=false)")
+    task = Task.from_cfg(task_cfg)
+    source_cfg = env_source_cfg(source_cfg, cfg.eval)
+    check_env_source(task, source_cfg)  # e.g. a source=real run: eval.env_source=sim
     out_dir = Path(str(cfg.out_dir)) if cfg.out_dir else (run / "eval" if run else checkpoint.parent / "eval")
     import torch
 
     from dabi_exp.threads import job_threads, launcher_jobs
 
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
-    results = evaluate_checkpoint(checkpoint, source_cfg, cfg.eval, out_dir, method=method, seed=int(cfg.seed))
+    results = evaluate_checkpoint(checkpoint, source_cfg, cfg.eval, out_dir, method=method, seed=int(cfg.seed),
+                                  task=task)
     # the table of this evaluation: its run dir when results sit in <run>/eval/, else the file itself
     print(run_table(out_dir.parent if out_dir.name == "eval" else out_dir / "results.json", write_files=False))
     return results

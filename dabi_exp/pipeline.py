@@ -11,11 +11,12 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from dabi_exp.atomic_io import atomic_write_text
 from dabi_exp.augment import Augmenter
 from dabi_exp.recording import load_dataset
-from dabi_exp.atomic_io import atomic_write_text
 from dabi_exp.source import prepare_recordings, source_kind
 from dabi_exp.targets import instantiate_checked
+from dabi_exp.task import Task, check_env_source, env_source_cfg
 
 log = logging.getLogger(__name__)
 
@@ -36,23 +37,24 @@ def check_sim_window(augmenter: Augmenter, source_cfg: DictConfig) -> None:
 
 def check_config(cfg: DictConfig) -> Augmenter:
     """Everything that can be checked before any recording or training starts."""
+    from dabi_exp.config_values import check_seed, check_threads
     from dabi_exp.policy.config import BiActConfig
     from dabi_exp.policy.training import validate_trainer_cfg
-
-    from dabi_exp.config_values import check_seed, check_threads
 
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
     kind = source_kind(cfg.source)
+    task = Task.from_cfg(cfg.task)
     augmenter = build_augmenter(cfg.augment)
     if kind == "sim" and cfg.augment.get("ratio", "auto") == "auto":
         check_sim_window(augmenter, cfg.source)
     BiActConfig.from_cfg(cfg.model)  # ValueError naming model.<key>
     validate_trainer_cfg(cfg.trainer)  # ValueError naming trainer.<key>
-    if cfg.eval.enabled and kind == "sim":
+    if cfg.eval.enabled and task.env is not None:
         from dabi_exp.evaluation.evaluator import check_eval_cfg
 
-        check_eval_cfg(cfg.eval)
+        check_eval_cfg(cfg.eval, task)
+        check_env_source(task, env_source_cfg(cfg.source, cfg.eval))
     return augmenter
 
 
@@ -94,13 +96,14 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path) -> dict | None:
     if not cfg.eval.enabled:
         log.info("eval.enabled=false: skipping evaluation")
         return None
-    if source_kind(cfg.source) != "sim":
-        log.info("source=%s cannot be simulated: evaluate %s on the robot", cfg.source.kind, checkpoint)
+    task = Task.from_cfg(cfg.task)
+    if task.env is None:
+        log.info("task %s has no env: evaluate %s on the robot", task.name, checkpoint)
         return None
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
     from dabi_exp.report import run_table
 
-    results = evaluate_checkpoint(checkpoint, cfg.source, cfg.eval, run_dir / "eval",
-                                  method=str(cfg.method), seed=int(cfg.seed))
+    results = evaluate_checkpoint(checkpoint, env_source_cfg(cfg.source, cfg.eval), cfg.eval, run_dir / "eval",
+                                  method=str(cfg.method), seed=int(cfg.seed), task=task)
     print(run_table(run_dir))
     return results

@@ -16,12 +16,16 @@ Optional top-level fields read by the report (:mod:`dabi_exp.report.checkpoints`
 and ``checkpoint_step`` (optimizer steps behind the evaluated weights; the run's total is
 ``training.optimizer_steps``). ``eval/results.json`` is the primary endpoint; further checkpoints of the
 same run live in ``eval/<name>/results.json`` and feed only the budget curve.
+
+A task's results also name it: ``"task": str, "stages": [str, ...]`` (the stage keys, in order)
+and ``"paper_table"`` (a dotted path or null), and each object may carry a ``"label"``; without
+``"stages"`` a file is the Put-in-Drawer task's (the five stages above, Table I's objects).
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,15 +37,15 @@ STAGES: tuple[str, ...] = tuple(_STAGES)
 RESULTS_RELPATH = Path("eval") / "results.json"
 
 
-def make_cumulative(stages: Mapping[str, Any]) -> dict[str, bool]:
-    """Return ``{stage: bool}`` for every stage in order, where a stage counts only if all earlier
-    stages did (a missing stage counts as not reached). Unknown stage names raise ValueError."""
-    unknown = [k for k in stages if k not in STAGES]
+def make_cumulative(stages: Mapping[str, Any], order: Sequence[str] = STAGES) -> dict[str, bool]:
+    """Return ``{stage: bool}`` for every stage of ``order``, where a stage counts only if all
+    earlier stages did (a missing stage counts as not reached). Unknown stage names raise ValueError."""
+    unknown = [k for k in stages if k not in order]
     if unknown:
-        raise ValueError(f"unknown stage name(s) {unknown}; stages are {list(STAGES)}")
+        raise ValueError(f"unknown stage name(s) {unknown}; stages are {list(order)}")
     out: dict[str, bool] = {}
     reached = True
-    for stage in STAGES:
+    for stage in order:
         reached = reached and bool(stages.get(stage, False))
         out[stage] = reached
     return out
@@ -81,6 +85,17 @@ def _require(mapping: Mapping, key: str, kind, where: str, field: str):
     return value
 
 
+def result_stages(data: Mapping, where: str = "results") -> tuple[str, ...]:
+    """The stage keys of a results dict in order: its ``"stages"`` list, else Put-in-Drawer's."""
+    if "stages" not in data:
+        return STAGES
+    order = data["stages"]
+    if (not isinstance(order, list) or not order or len(set(order)) != len(order)
+            or not all(isinstance(s, str) and s for s in order)):
+        raise ValueError(f"{where}: 'stages' must be a non-empty list of distinct stage names, got {order!r}")
+    return tuple(order)
+
+
 def validate_results(data: Any, where: str) -> dict:
     """Check ``data`` against the results.json schema and return it (unchanged).
 
@@ -94,6 +109,9 @@ def validate_results(data: Any, where: str) -> dict:
         )
     _require(data, "method", str, where, "method")
     _require(data, "seed", int, where, "seed")
+    order = result_stages(data, where)
+    # a task's results name their objects themselves; the Put-in-Drawer default knows Table I's
+    known_objects = OBJECTS if "stages" not in data else None
     objects = _require(data, "objects", list, where, "objects")
     seen: set[str] = set()
     for i, entry in enumerate(objects):
@@ -103,7 +121,7 @@ def validate_results(data: Any, where: str) -> dict:
                 f"{where}: '{at}' must be an object (mapping), got {_type_name(entry)}"
             )
         name = _require(entry, "object", str, where, f"{at}.object")
-        if name not in OBJECTS:
+        if known_objects is not None and name not in known_objects:
             raise ValueError(
                 f"{where}: '{at}.object' is unknown object {name!r}; known objects are "
                 f"{list(ALL_OBJECTS)}"
@@ -112,6 +130,8 @@ def validate_results(data: Any, where: str) -> dict:
             raise ValueError(f"{where}: '{at}.object' {name!r} appears more than once")
         seen.add(name)
         _require(entry, "trained", bool, where, f"{at}.trained")
+        if "label" in entry:
+            _require(entry, "label", str, where, f"{at}.label")
         trials = _require(entry, "trials", list, where, f"{at}.trials")
         if not trials:
             raise ValueError(f"{where}: '{at}.trials' ({name}) is empty; need at least one trial")
@@ -123,16 +143,16 @@ def validate_results(data: Any, where: str) -> dict:
                 )
             _require(trial, "seed", int, where, f"{tat}.seed")
             stages = _require(trial, "stages", dict, where, f"{tat}.stages")
-            unknown = [k for k in stages if k not in STAGES]
+            unknown = [k for k in stages if k not in order]
             if unknown:
                 raise ValueError(
                     f"{where}: '{tat}.stages' has unknown stage(s) {unknown}; stages are "
-                    f"{list(STAGES)}"
+                    f"{list(order)}"
                 )
-            for stage in STAGES:
+            for stage in order:
                 _require(stages, stage, bool, where, f"{tat}.stages.{stage}")
-            for k, later in enumerate(STAGES[1:], start=1):
-                missed = [s for s in STAGES[:k] if not stages[s]]
+            for k, later in enumerate(order[1:], start=1):
+                missed = [s for s in order[:k] if not stages[s]]
                 if stages[later] and missed:
                     raise ValueError(
                         f"{where}: '{tat}.stages' ({name}) is not cumulative: '{later}' is true "

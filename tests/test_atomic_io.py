@@ -24,10 +24,9 @@ def test_failed_block_leaves_the_old_directory_and_no_temp(tmp_path):
     target = tmp_path / "data"
     target.mkdir()
     (target / "old.txt").write_text("old")
-    with pytest.raises(RuntimeError, match="boom"):
-        with atomic_directory(target, replace=True) as tmp:
-            (tmp / "new.txt").write_text("new")
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError, match="boom"), atomic_directory(target, replace=True) as tmp:
+        (tmp / "new.txt").write_text("new")
+        raise RuntimeError("boom")
     assert [p.name for p in target.iterdir()] == ["old.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["data"]
 
@@ -36,9 +35,8 @@ def test_existing_directory_kept_unless_replace(tmp_path):
     target = tmp_path / "data"
     target.mkdir()
     (target / "old.txt").write_text("old")
-    with pytest.raises(OSError):
-        with atomic_directory(target) as tmp:
-            (tmp / "new.txt").write_text("new")
+    with pytest.raises(OSError), atomic_directory(target) as tmp:
+        (tmp / "new.txt").write_text("new")
     assert [p.name for p in target.iterdir()] == ["old.txt"]
     with atomic_directory(target, replace=True) as tmp:
         (tmp / "new.txt").write_text("new")

@@ -1,6 +1,8 @@
 # Top-level config of every dabi-exp app. One concern per group; experiments in conf/experiment/.
 defaults:
   - source: sim
+  # what is evaluated and where: objects, stages, the rollout env (conf/task/<name>.yaml)
+  - task: put_in_drawer
   - augment: dabi
   - window: default
   - model: bi_act_small

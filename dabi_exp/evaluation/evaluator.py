@@ -18,14 +18,20 @@ from tqdm import tqdm
 from dabi_exp.evaluation.preflight import preflight
 from dabi_exp.evaluation.rollout import run_trial
 from dabi_exp.evaluation.video import RolloutVideo
-from dabi_exp.objects import OBJECTS, check_object_names
 from dabi_exp.results import write_results
+from dabi_exp.task import Task, default_task
 
 log = logging.getLogger(__name__)
 
 
-def check_eval_cfg(eval_cfg: DictConfig) -> None:
-    check_object_names(eval_cfg.objects, "eval.objects")
+def eval_objects(eval_cfg: DictConfig, task: Task) -> list[str]:
+    """``eval.objects`` checked against the task; null = every object of the task, in its order."""
+    objects = eval_cfg.get("objects")
+    return task.object_names if objects is None else task.check_objects(objects, "eval.objects")
+
+
+def check_eval_cfg(eval_cfg: DictConfig, task: Task | None = None) -> None:
+    eval_objects(eval_cfg, task or default_task())
     if int(eval_cfg.trials) < 1:
         raise ValueError(f"eval.trials must be >= 1, got {eval_cfg.trials}")
     if float(eval_cfg.max_seconds) <= 0:
@@ -39,23 +45,25 @@ def trial_seed(eval_cfg: DictConfig, seed: int, trial: int) -> int:
 
 
 def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig,
-                        out_dir: str | Path, method: str, seed: int) -> dict:
-    """Run every rollout and write ``out_dir/results.json``; returns the results dict."""
+                        out_dir: str | Path, method: str, seed: int, task: Task | None = None) -> dict:
+    """Run every rollout in the task's env (default: Put-in-Drawer) built with ``source_cfg`` and
+    write ``out_dir/results.json``; returns the results dict."""
     from dabi_exp.policy.inference import TemporalEnsembler, load_policy
-    from dabi_exp.source.sim.env import PutInDrawerEnv
 
-    check_eval_cfg(eval_cfg)
+    task = task or default_task()
+    check_eval_cfg(eval_cfg, task)
     out_dir = Path(out_dir)
     policy = load_policy(checkpoint, device=str(eval_cfg.get("device", "cpu")))
-    env = PutInDrawerEnv(source_cfg)
-    camera_hz = float(source_cfg.camera_hz)
+    env = task.make_env(source_cfg)
+    camera_hz = float(env.camera_hz)  # one step() per camera frame
     max_steps = int(round(float(eval_cfg.max_seconds) * camera_hz))
     stall = eval_cfg.get("stall_seconds")
     stall_steps = int(round(float(stall) * camera_hz)) if stall else None
     video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
-    objects = list(eval_cfg.objects)
+    objects = eval_objects(eval_cfg, task)
     trials = int(eval_cfg.trials)
-    results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint), "objects": []}
+    results = {"method": method, "seed": int(seed), **task.results_fields(), "checkpoint": str(checkpoint),
+               "objects": []}
     latencies: list[float] = []
     t0 = time.perf_counter()
     errored = 0
@@ -64,14 +72,15 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
             preflight(env, policy, objects[0], trial_seed(eval_cfg, seed, 0), checkpoint=str(checkpoint))
         bar = tqdm(total=len(objects) * trials, desc=f"evaluate {method}", unit="trial")
         for name in objects:
-            entry = {"object": name, "trained": OBJECTS[name].trained, "trials": []}
+            spec = task.objects[name]
+            entry = {"object": name, "trained": spec.trained, "label": spec.label, "trials": []}
             for trial in range(trials):
                 ensembler = TemporalEnsembler(policy.chunk_size, m=float(eval_cfg.ensemble_m)) \
                     if eval_cfg.temporal_ensemble else None
                 video = RolloutVideo(out_dir / "videos" / f"{name}_trial{trial}.mp4", policy.camera_names,
                                      camera_hz) if trial in video_trials else None
                 outcome = run_trial(env, policy, ensembler, name, trial_seed(eval_cfg, seed, trial),
-                                    max_steps, stall_steps, frame_sink=video)
+                                    max_steps, stall_steps, frame_sink=video, stage_order=task.stages)
                 if video is not None:
                     video.close()
                 latencies.extend(outcome.inference_ms)

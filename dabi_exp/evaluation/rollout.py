@@ -17,8 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dabi_exp.objects import STAGES
-from dabi_exp.results import make_cumulative
+from dabi_exp.results import STAGES, make_cumulative
 
 log = logging.getLogger(__name__)
 
@@ -54,10 +53,12 @@ def observation_images(obs, camera_names) -> np.ndarray:
 
 
 def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: int,
-              stall_steps: int | None = None, frame_sink=None) -> TrialOutcome:
-    """Roll out one trial; ``ensembler`` None queries the chunk's first action only."""
+              stall_steps: int | None = None, frame_sink=None, stage_order=STAGES) -> TrialOutcome:
+    """Roll out one trial; ``ensembler`` None queries the chunk's first action only; the trial is
+    complete when the last of ``stage_order`` (the task's stages) is reached."""
     t_start = time.perf_counter()
-    stages = {s: False for s in STAGES}
+    stage_order = tuple(stage_order)
+    stages = {s: False for s in stage_order}
     inference_ms: list[float] = []
     steps, reason, sim_t = 0, "time limit", 0.0
     lower, upper = (np.asarray(a, dtype=np.float64) for a in env.joint_limits)
@@ -89,16 +90,16 @@ def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: in
             reason = f"error: {error}"
             break
         sim_t = float(obs.t)
-        new = make_cumulative(flags)
+        new = make_cumulative(flags, stage_order)
         if sum(new.values()) > sum(stages.values()):
             last_progress = steps
         stages = new
-        if stages[STAGES[-1]]:
+        if stages[stage_order[-1]]:
             reason = "completed"
             break
         if stall_steps and steps - last_progress >= stall_steps:
             reason = f"no stage progress for {stall_steps} steps"
             break
-    return TrialOutcome(seed=int(seed), stages=make_cumulative(stages), reason=reason, steps=steps,
+    return TrialOutcome(seed=int(seed), stages=make_cumulative(stages, stage_order), reason=reason, steps=steps,
                         sim_seconds=sim_t, inference_ms=inference_ms,
                         wall_seconds=time.perf_counter() - t_start, error=error)

@@ -25,9 +25,11 @@ from pathlib import Path
 from dabi_exp.objects import ALL_OBJECTS, OBJECTS
 from dabi_exp.report.checkpoints import CurvePoint, load_curve_points
 from dabi_exp.report.discovery import Run, find_runs
-from dabi_exp.report.paper import PAPER_COLUMNS, PAPER_TABLE2, paper_row
 from dabi_exp.report.seeds import SeedStatistics, seed_statistics
-from dabi_exp.results import STAGES
+from dabi_exp.results import STAGES, result_stages
+from dabi_exp.task import load_paper_table
+
+PUT_IN_DRAWER_PAPER = "dabi_exp.report.paper.PAPER_TABLE2"  # results files that name no task
 
 GROUPS: tuple[str, ...] = ("trained", "untrained", "all")
 Z_95 = 1.959963984540054  # two-sided 95% normal quantile
@@ -71,17 +73,16 @@ class Cell:
     per_seed: list[dict[str, float]]  # stage -> percent, one per run
     mean: dict[str, float]  # stage -> mean over runs of per_seed
     std: dict[str, float | None]  # stage -> sample std over runs (None with one run)
-
-    @property
-    def label(self) -> str:
-        return OBJECTS[self.object].label
+    label: str = ""  # as printed (the results' label, else the name)
+    last_stage: str = "close"  # the task's full-task stage
+    paper_values: dict[str, float] | None = None  # the task's paper table row, if any
 
     @property
     def total(self) -> float:
-        return self.pct["close"]
+        return self.pct[self.last_stage]
 
     def paper(self) -> dict[str, float] | None:
-        return paper_row(self.method, self.object)
+        return self.paper_values
 
 
 @dataclass
@@ -122,11 +123,17 @@ class Collection:
     summaries: dict[str, MethodSummary] = field(default_factory=dict)
     statistics: SeedStatistics = field(default_factory=SeedStatistics)  # the seed as unit
     checkpoints: list[CurvePoint] = field(default_factory=list)  # every checkpoint's results
+    # the task every tabled run belongs to (from results.json; Put-in-Drawer's when unnamed)
+    task: str = "put_in_drawer"
+    task_title: str = "Put-in-Drawer"
+    stages: tuple[str, ...] = STAGES
+    paper_table: dict | None = None
+    object_order: list[str] = field(default_factory=list)  # objects in the order results list them
 
     def objects(self, method: str, group: str = "all") -> list[str]:
         """Objects evaluated for ``method`` in table order: trained first, then untrained."""
         cells = [c for (m, _), c in self.cells.items() if m == method]
-        order = {name: i for i, name in enumerate(ALL_OBJECTS)}
+        order = {name: i for i, name in enumerate(self.object_order)}
         cells.sort(key=lambda c: (not c.trained, order[c.object]))
         if group == "trained":
             cells = [c for c in cells if c.trained]
@@ -176,16 +183,62 @@ def _pct(k: int, n: int) -> float:
     return 100.0 * k / n
 
 
+def _task_of(run: Run) -> tuple[str, str, tuple[str, ...], str | None]:
+    """(task, title, stages, paper table path) a results file names; Put-in-Drawer's when it
+    names none (files written before tasks were configurable)."""
+    data = run.data
+    if "stages" not in data:
+        return "put_in_drawer", "Put-in-Drawer", STAGES, PUT_IN_DRAWER_PAPER
+    name = str(data.get("task", "task"))
+    return name, str(data.get("task_title") or name), result_stages(data), data.get("paper_table")
+
+
+def _label(obj: str, entry: dict) -> str:
+    if isinstance(entry.get("label"), str):
+        return entry["label"]
+    return OBJECTS[obj].label if obj in OBJECTS else obj
+
+
 def build_collection(runs: list[Run], problems: list[str] | None = None) -> Collection:
-    """Compute every number of the tables from valid runs."""
+    """Compute every number of the tables from valid runs (all of one task: runs of another
+    task than the first run's are named in the problems and left out)."""
     problems = list(problems or [])
+    task = _task_of(runs[0]) if runs else ("put_in_drawer", "Put-in-Drawer", STAGES, PUT_IN_DRAWER_PAPER)
+    name, title, stages, paper_path = task
+    kept = []
+    for run in runs:
+        other = _task_of(run)
+        if other[0] != name or other[2] != stages:
+            problems.append(f"{run.job_dir}: task {other[0]!r} (stages {list(other[2])}) differs from "
+                            f"the first run's task {name!r} (stages {list(stages)}); not tabled")
+        else:
+            kept.append(run)
+    runs = kept
+    last = stages[-1]
+    paper: dict | None = None
+    try:
+        paper = load_paper_table(paper_path)
+    except ValueError as e:
+        problems.append(f"task {name!r}: {e}; tabled without paper numbers")
     first_seen: list[str] = []
+    object_order: list[str] = []
     for run in runs:
         if run.method not in first_seen:
             first_seen.append(run.method)
-    methods = [m for m in PAPER_TABLE2 if m in first_seen] + [
-        m for m in first_seen if m not in PAPER_TABLE2
+        for entry in run.data["objects"]:
+            if entry["object"] not in object_order:
+                object_order.append(entry["object"])
+    if name == "put_in_drawer":  # Table I's order, whatever order the files list them in
+        object_order.sort(key=lambda o: ALL_OBJECTS.index(o) if o in ALL_OBJECTS else len(ALL_OBJECTS))
+    paper_methods = list(paper or {})
+    methods = [m for m in paper_methods if m in first_seen] + [
+        m for m in first_seen if m not in paper_methods
     ]
+    paper_columns = (*stages, "total")
+
+    def paper_row(method: str, obj: str) -> dict[str, float] | None:
+        row = (paper or {}).get(method, {}).get(obj)
+        return None if row is None else {c: row[c] for c in paper_columns if c in row}
 
     seen_pairs: dict[tuple[str, int], Path] = {}
     for run in runs:
@@ -203,10 +256,11 @@ def build_collection(runs: list[Run], problems: list[str] | None = None) -> Coll
         note = errored_trials_note(run)
         if note:
             problems.append(note)
-    col = Collection(runs=list(runs), problems=problems, methods=methods)
+    col = Collection(runs=list(runs), problems=problems, methods=methods, task=name, task_title=title,
+                     stages=stages, paper_table=paper, object_order=object_order)
     for method in methods:
         mruns = [r for r in runs if r.method == method]
-        for obj in ALL_OBJECTS:
+        for obj in object_order:
             entries = [(r, r.object_entry(obj)) for r in mruns]
             entries = [(r, e) for r, e in entries if e is not None]
             if not entries:
@@ -214,33 +268,36 @@ def build_collection(runs: list[Run], problems: list[str] | None = None) -> Coll
             flags = {e["trained"] for _, e in entries}
             trained = entries[0][1]["trained"]
             if len(flags) > 1:
-                trained = OBJECTS[obj].trained
+                trained = OBJECTS[obj].trained if obj in OBJECTS else trained
                 problems.append(
                     f"method {method!r} object {obj!r}: runs disagree on 'trained'; "
-                    f"using {trained} from dabi_exp.objects"
+                    f"using {trained} ({'dabi_exp.objects' if obj in OBJECTS else 'the first run'})"
                 )
-            counts = {s: 0 for s in STAGES}
+            counts = {s: 0 for s in stages}
             n = 0
             seeds, per_seed = [], []
             for r, e in entries:
-                rc = {s: sum(bool(t["stages"][s]) for t in e["trials"]) for s in STAGES}
+                rc = {s: sum(bool(t["stages"][s]) for t in e["trials"]) for s in stages}
                 rn = len(e["trials"])
-                for s in STAGES:
+                for s in stages:
                     counts[s] += rc[s]
                 n += rn
                 seeds.append(r.seed)
-                per_seed.append({s: _pct(rc[s], rn) for s in STAGES})
+                per_seed.append({s: _pct(rc[s], rn) for s in stages})
             col.cells[(method, obj)] = Cell(
                 method=method,
                 object=obj,
                 trained=trained,
                 trials=n,
                 successes=counts,
-                pct={s: _pct(counts[s], n) for s in STAGES},
+                pct={s: _pct(counts[s], n) for s in stages},
                 seeds=seeds,
                 per_seed=per_seed,
-                mean={s: _mean([p[s] for p in per_seed]) for s in STAGES},
-                std={s: _std([p[s] for p in per_seed]) for s in STAGES},
+                mean={s: _mean([p[s] for p in per_seed]) for s in stages},
+                std={s: _std([p[s] for p in per_seed]) for s in stages},
+                label=_label(obj, entries[0][1]),
+                last_stage=last,
+                paper_values=paper_row(method, obj),
             )
 
         for group in GROUPS:
@@ -258,31 +315,32 @@ def build_collection(runs: list[Run], problems: list[str] | None = None) -> Coll
                     e = r.object_entry(o)
                     vals.append(
                         {s: _pct(sum(t["stages"][s] for t in e["trials"]), len(e["trials"]))
-                         for s in STAGES}
+                         for s in stages}
                     )
-                run_means.append({s: _mean([v[s] for v in vals]) for s in STAGES})
-            paper = None
-            if method in PAPER_TABLE2:
-                paper = {c: _mean([PAPER_TABLE2[method][o][c] for o in objs]) for c in PAPER_COLUMNS}
+                run_means.append({s: _mean([v[s] for v in vals]) for s in stages})
+            rows = [paper_row(method, o) for o in objs]
+            group_paper = None
+            if rows and all(r is not None for r in rows):
+                group_paper = {c: _mean([r[c] for r in rows]) for c in paper_columns}
             col.groups[(method, group)] = GroupMean(
                 method=method,
                 group=group,
                 objects=objs,
                 trials=sum(c.trials for c in cells),
-                pct={s: _mean([c.pct[s] for c in cells]) for s in STAGES},
+                pct={s: _mean([c.pct[s] for c in cells]) for s in stages},
                 per_seed=run_means,
-                mean={s: _mean([m[s] for m in run_means]) for s in STAGES},
-                std={s: _std([m[s] for m in run_means]) for s in STAGES},
-                paper=paper,
+                mean={s: _mean([m[s] for m in run_means]) for s in stages},
+                std={s: _std([m[s] for m in run_means]) for s in stages},
+                paper=group_paper,
             )
 
         cells = [col.cells[(method, o)] for o in col.objects(method)]
         trials = sum(c.trials for c in cells)
-        succ = sum(c.successes["close"] for c in cells)
+        succ = sum(c.successes[last] for c in cells)
         lo, hi = wilson_interval(succ, trials)
         paper_total = None
-        if method in PAPER_TABLE2:
-            paper_total = _mean([PAPER_TABLE2[method][c.object]["total"] for c in cells])
+        if cells and all(c.paper_values is not None for c in cells):
+            paper_total = _mean([c.paper_values["total"] for c in cells])
         seeds = sorted({r.seed for r in mruns})
         col.summaries[method] = MethodSummary(
             method=method,

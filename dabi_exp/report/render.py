@@ -12,7 +12,6 @@ import math
 from pathlib import Path
 
 from dabi_exp.atomic_io import atomic_write_bytes, atomic_write_text
-from dabi_exp.objects import OBJECTS
 from dabi_exp.report.aggregate import Collection
 from dabi_exp.report.checkpoints import (
     OPTIMIZER_STEPS,
@@ -21,17 +20,25 @@ from dabi_exp.report.checkpoints import (
     has_budget_curve,
     training_step,
 )
-from dabi_exp.report.paper import PAPER_METHOD_SHORT, PAPER_TABLE2, PAPER_TRIALS_PER_OBJECT
+from dabi_exp.report.paper import PAPER_METHOD_SHORT, PAPER_TRIALS_PER_OBJECT
 from dabi_exp.report.plots import render_budget_curve, render_seed_plot
 from dabi_exp.report.seeds import MethodSeeds, format_comparisons_csv, format_summary_csv
 from dabi_exp.report.statistics import MAX_EXACT_SEEDS, N_BOOTSTRAP, N_PERMUTATIONS
 from dabi_exp.results import STAGES
 
+# Put-in-Drawer's csv header; a task's own is method, object, trained, <its stages>, total, trials.
 CSV_COLUMNS: tuple[str, ...] = (
     "method", "object", "trained", *STAGES, "total", "trials",
 )
-STAGE_TITLES: dict[str, str] = {s: s.capitalize() for s in STAGES}
-COLUMNS: tuple[str, ...] = (*STAGES, "total")  # table columns; total = close (cumulative stages)
+
+
+def _title(column: str) -> str:
+    return column.replace("_", " ").capitalize()
+
+
+def _columns(col: Collection) -> tuple[str, ...]:
+    """Table columns: the task's stages, then total (= the last stage, as stages are cumulative)."""
+    return (*col.stages, "total")
 FILE_NAMES: dict[str, str] = {
     "md": "table2.md", "csv": "table2.csv", "tex": "table2.tex", "png": "table2.png",
     "summary": "summary.csv", "comparisons": "comparisons.csv", "seeds_png": "seeds.png",
@@ -51,12 +58,8 @@ def _csv_num(x: float) -> str:
     return f"{round(x, 4):g}"
 
 
-def _stage_key(col: str) -> str:
-    return "close" if col == "total" else col
-
-
 def _ours(mean: dict, std: dict, col: str, pm: str) -> str:
-    s = _stage_key(col)
+    s = next(reversed(mean)) if col == "total" else col  # total = the last (cumulative) stage
     text = _num(mean[s])
     if std[s] is not None:
         text += f"{pm}{_num(std[s])}"
@@ -67,8 +70,8 @@ def _paper(paper: dict | None, col: str) -> str:
     return DASH if paper is None else _num(paper[col])
 
 
-def _method_title(method: str) -> str:
-    short = PAPER_METHOD_SHORT.get(method)
+def _method_title(method: str, col: Collection) -> str:
+    short = PAPER_METHOD_SHORT.get(method) if col.paper_table is not None else None
     return f"{method} ({short})" if short else method
 
 
@@ -78,7 +81,7 @@ def _caption_lines(col: Collection) -> list[str]:
             "Cells: ours (paper). Ours = mean ± std across seeds (one run per seed; plain value with "
         "one seed); paper = the paper's Table II (real robot, "
         f"{PAPER_TRIALS_PER_OBJECT} trials per object); {DASH} = no paper numbers for that method. "
-        "Stages are cumulative, so Total = Close = full-task success. Mean rows average over the "
+        f"Stages are cumulative, so Total = {_title(col.stages[-1])} = full-task success. Mean rows average over the "
         "objects evaluated (the paper's mean over the same objects). table2.csv holds the values "
         "pooled over all trials of all seeds."
         ),
@@ -211,15 +214,17 @@ def _mean_rows(col: Collection, method: str):
         yield i == 0, group, col.groups[(method, group)]
 
 
-def format_markdown(collection: Collection, title: str = "Table II — Put-in-Drawer") -> str:
+def format_markdown(collection: Collection, title: str | None = None) -> str:
     """The whole report (table, per-method summary with Wilson CIs, problems) as markdown."""
     col = collection
+    COLUMNS = _columns(col)
+    title = title or f"Table II — {col.task_title}"
     out = [f"## {title}: success rate per stage [%]", ""]
     if col.empty:
         out += ["No results to table."]
     else:
         out += _caption_lines(col) + [""]
-        head = ["Method", "Objects", ""] + [STAGE_TITLES.get(c, "Total") for c in COLUMNS] + ["Trials"]
+        head = ["Method", "Objects", ""] + [_title(c) for c in COLUMNS] + ["Trials"]
         out.append("| " + " | ".join(head) + " |")
         out.append("|" + "|".join(["---"] * 3 + ["---:"] * (len(COLUMNS) + 1)) + "|")
         for method in col.methods:
@@ -227,7 +232,7 @@ def format_markdown(collection: Collection, title: str = "Table II — Put-in-Dr
                 paper = c.paper()
                 cells = [f"{_ours(c.mean, c.std, k, ' ± ')} ({_paper(paper, k)})" for k in COLUMNS]
                 out.append("| " + " | ".join([
-                    f"**{_method_title(method)}**" if first_row else "",
+                    f"**{_method_title(method, col)}**" if first_row else "",
                     GROUP_TITLES[group] if first_of_group else "",
                     c.label, *cells, str(c.trials),
                 ]) + " |")
@@ -253,11 +258,11 @@ def format_csv(collection: Collection) -> str:
     """One row per method × object; stage columns are percent pooled over all trials."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
+    w.writerow(("method", "object", "trained", *collection.stages, "total", "trials"))
     for c in collection.rows():
         w.writerow(
             [c.method, c.object, "true" if c.trained else "false"]
-            + [_csv_num(c.pct[s]) for s in STAGES]
+            + [_csv_num(c.pct[s]) for s in collection.stages]
             + [_csv_num(c.total), c.trials]
         )
     return buf.getvalue()
@@ -279,19 +284,20 @@ def tex_escape(text: str) -> str:
 
 def format_latex(collection: Collection) -> str:
     col = collection
+    COLUMNS = _columns(col)
     n_cols = 3 + len(COLUMNS) + 1
     out = [
         "% Table II reproduction, generated by dabi_exp.report (plain tabular, no extra packages).",
         r"\begin{table*}[t]",
         r"  \centering",
-        r"  \caption{Put-in-Drawer: success rate per stage [\%], ours (paper). "
+        r"  \caption{" + tex_escape(col.task_title) + r": success rate per stage [\%], ours (paper). "
         + tex_escape(_caption_lines(col)[0].replace("Cells: ours (paper). ", ""))
         + "}",
         r"  \label{tab:table2_reproduction}",
         r"  \begin{tabular}{l|l|l|" + "c" * len(COLUMNS) + "|r}",
         r"    \hline",
         "    Method & \\multicolumn{2}{c|}{Objects} & "
-        + " & ".join(STAGE_TITLES.get(c, "Total") for c in COLUMNS)
+        + " & ".join(_title(c) for c in COLUMNS)
         + r" & Trials \\ \hline \hline",
     ]
     if col.empty:
@@ -307,7 +313,7 @@ def format_latex(collection: Collection) -> str:
             out.append(
                 "    "
                 + " & ".join([
-                    tex_escape(_method_title(method)) if first_row else "",
+                    tex_escape(_method_title(method, col)) if first_row else "",
                     GROUP_TITLES[group] if first_of_group else "",
                     tex_escape(c.label), *cells, str(c.trials),
                 ])
@@ -391,7 +397,9 @@ def render_png(collection: Collection) -> bytes:
 
     col = collection
     methods = col.methods
-    with_paper = any(m in PAPER_TABLE2 for m in methods)
+    paper_table = col.paper_table or {}
+    stages = col.stages
+    with_paper = any(m in paper_table for m in methods)
     n_rows = 2 if with_paper else 1
     max_objs = max((len(col.objects(m)) for m in methods), default=1)
     width = 1.6 + 3.4 * max(1, len(methods))
@@ -410,21 +418,22 @@ def render_png(collection: Collection) -> bytes:
     for j, method in enumerate(methods):
         objs = col.objects(method)
         n_trained = len(col.objects(method, "trained"))
-        labels = [OBJECTS[o].label for o in objs]
-        ours = [[col.cells[(method, o)].mean[s] for s in STAGES] for o in objs]
-        stds = [[col.cells[(method, o)].std[s] for s in STAGES] for o in objs]
+        labels = [col.cells[(method, o)].label for o in objs]
+        ours = [[col.cells[(method, o)].mean[s] for s in stages] for o in objs]
+        stds = [[col.cells[(method, o)].std[s] for s in stages] for o in objs]
         s, ms = col.summaries[method], col.statistics.methods[method]
         title = (
-            f"{_method_title(method)} — ours\n{len(ms.counts)} seed(s), {s.trials} trials, "
+            f"{_method_title(method, col)} — ours\n{len(ms.counts)} seed(s), {s.trials} trials, "
             f"total {_num(ms.total)}% [{_ci(ms.ci_low, ms.ci_high)} over seeds]"
         )
         panels = [(axes[0][j], ours, stds, title)]
         if with_paper:
-            if method in PAPER_TABLE2:
-                paper = [[PAPER_TABLE2[method][o][st] for st in STAGES] for o in objs]
+            rows = [col.cells[(method, o)].paper() for o in objs]
+            if all(r is not None for r in rows):
+                paper = [[r[st] for st in stages] for r in rows]
                 panels.append(
                     (axes[1][j], paper, None,
-                     f"{PAPER_METHOD_SHORT[method]} — paper\n{PAPER_TRIALS_PER_OBJECT} trials/object")
+                     f"{PAPER_METHOD_SHORT.get(method, method)} — paper\n{PAPER_TRIALS_PER_OBJECT} trials/object")
                 )
             else:
                 ax = axes[1][j]
@@ -434,12 +443,12 @@ def render_png(collection: Collection) -> bytes:
         show_labels = j == 0 or not same_objects
         for ax, values, spread, ttl in panels:
             image = ax.imshow(values, cmap="RdYlGn", vmin=0, vmax=100, aspect="auto")
-            ax.set_xticks(range(len(STAGES)), [STAGE_TITLES[st] for st in STAGES], fontsize=9)
+            ax.set_xticks(range(len(stages)), [_title(st) for st in stages], fontsize=9)
             ax.set_yticks(range(len(objs)), labels if show_labels else [], fontsize=9)
             ax.tick_params(length=0)
             ax.set_title(ttl, fontsize=9)
             for r in range(len(objs)):
-                for c in range(len(STAGES)):
+                for c in range(len(stages)):
                     text = _num(values[r][c])
                     if spread is not None and spread[r][c] is not None:
                         text += f"\n±{_num(spread[r][c])}"
@@ -452,7 +461,7 @@ def render_png(collection: Collection) -> bytes:
     if image is not None:
         cbar = fig.colorbar(image, ax=axes.ravel().tolist(), fraction=0.025, pad=0.01)
         cbar.set_label("success [%]")
-    fig.suptitle("Table II — Put-in-Drawer, success per cumulative stage "
+    fig.suptitle(f"Table II — {col.task_title}, success per cumulative stage "
                  "(untrained objects in italics, below the line)", fontsize=10)
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
@@ -500,4 +509,4 @@ def run_table(run_dir, write_files: bool = True) -> str:
     collection = collect([Path(run_dir)])
     if write_files and Path(run_dir).is_dir():
         write_tables(collection, run_dir)
-    return format_markdown(collection, title=f"Table II — Put-in-Drawer ({Path(run_dir).name})")
+    return format_markdown(collection, title=f"Table II — {collection.task_title} ({Path(run_dir).name})")

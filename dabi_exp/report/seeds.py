@@ -84,10 +84,13 @@ class SeedStatistics:
 
 def full_task_counts(results: dict) -> tuple[int, int]:
     """(full-task successes, trials) over every object of one results.json."""
+    from dabi_exp.results import result_stages
+
+    last = result_stages(results)[-1]  # FULL_TASK_STAGE for Put-in-Drawer; a task names its own
     k = n = 0
     for entry in results["objects"]:
         for trial in entry["trials"]:
-            k += bool(trial["stages"][FULL_TASK_STAGE])
+            k += bool(trial["stages"][last])
             n += 1
     return k, n
 

@@ -1,7 +1,12 @@
-# Rollouts of the trained policy in the PyBullet Put-in-Drawer sim (Table II protocol).
+# Rollouts of the trained policy in the task's env (Put-in-Drawer: the PyBullet sim, Table II protocol).
 enabled: true
-# Objects to evaluate, in table order (default: the 8 objects of Table I, trained and untrained).
-objects: [foam_ball, red_bouncy, pink_bouncy, black_bouncy, table_tennis, bottle_cap, eye_cream, glue_jar]
+# The source config the task's env is built from: null = the run's own source (a sim-trained
+# policy is rolled out in the sim it was trained in); a packaged source choice (`sim`) or a path
+# to a source YAML to roll out a policy trained on another source (e.g. source=real).
+env_source: null
+# Objects to evaluate, in table order; null = every object of the task (Put-in-Drawer: the 8 of
+# Table I, trained and untrained).
+objects: null
 # Trials per object (the paper evaluated each object 5 times).
 trials: 5
 # end a trial whose stages have not advanced for this many seconds; null = only the time limit

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dabi_exp.task import TaskEnv
+
 from .control import JointObserver, encoder, follower_ref
 from .rig import SimRig
 from .scene import CAMERA_NAMES, channel_limits
@@ -20,7 +22,7 @@ class Observation:
     t: float  # s since reset (robot clock)
 
 
-class PutInDrawerEnv(SimRig):
+class PutInDrawerEnv(SimRig, TaskEnv):
     """``reset(object_name, seed)`` then ``step(leader_ref)`` once per camera period.
 
     Deterministic: the world is rebuilt on every reset, the object pose comes from ``seed`` only
@@ -29,8 +31,13 @@ class PutInDrawerEnv(SimRig):
     """
 
     camera_names: tuple[str, ...] = CAMERA_NAMES
+    source_kinds = ("sim",)  # built from a sim source config (scene, rates, image size)
 
-    def __init__(self, source_cfg):
+    @property
+    def camera_hz(self) -> float:
+        return float(self.cfg.camera_hz)
+
+    def __init__(self, source_cfg):  # a TaskEnv: built with source_cfg= by the task
         super().__init__(source_cfg)
         self.joint_limits = channel_limits()  # (lower[5], upper[5]) of the angle channels
         self.stages = empty_stages()

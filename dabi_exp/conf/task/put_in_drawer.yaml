@@ -1,0 +1,24 @@
+# The paper's Put-in-Drawer task: open the drawer, pick the object, move it over the drawer, place
+# it inside, close the drawer (Table II's stages, scored cumulatively). A task of your own is one
+# YAML like this in your config dir (hydra.searchpath) and an env class in your package.
+name: put_in_drawer
+# Stages in order; every results.json and table column follows this list.
+stages: [open, pick, move, place, close]
+# Table I's objects in table order; trained = part of the training demonstrations.
+objects:
+  foam_ball: {trained: true, label: Foam ball}
+  red_bouncy: {trained: true, label: Red bouncy}
+  pink_bouncy: {trained: true, label: Pink bouncy}
+  black_bouncy: {trained: true, label: Black bouncy}
+  table_tennis: {trained: true, label: Table tennis}
+  bottle_cap: {trained: false, label: Bottle cap}
+  eye_cream: {trained: false, label: Eye cream}
+  glue_jar: {trained: false, label: Glue jar}
+# The paper's Table II ({method: {object: {stage|total: %}}}) shown beside ours; null for none.
+paper_table: dabi_exp.report.paper.PAPER_TABLE2
+# As printed above the tables.
+title: Put-in-Drawer
+# The rollout env (a dabi_exp.task.TaskEnv), built with source_cfg = the run's sim settings (the
+# demos' own source when source=sim, eval.env_source otherwise) and the other keys here.
+env:
+  _target_: dabi_exp.source.sim.env.PutInDrawerEnv

@@ -1,0 +1,229 @@
+"""A task: which objects a policy is evaluated on, the stages a trial is scored by (in order), and
+the env that rolls a policy out.
+
+A task is one YAML file in the ``task`` config group (``conf/task/<name>.yaml``; ``task=put_in_drawer``
+is the default), like an augmenter: a user's task lives in their own package (the env class) and
+their own config dir (the YAML, found through ``hydra.searchpath``)::
+
+    name: stack_cubes
+    stages: [reach, grasp, stack]            # in order; a trial's stages are cumulative
+    objects: {red_cube: {trained: true}, blue_cube: {trained: false, label: Blue cube}}
+    paper_table: null                        # or a dotted path to {method: {object: {stage: %}}}
+    env: {_target_: my_pkg.envs.StackEnv}    # a TaskEnv subclass, built as cls(source_cfg=..., **rest)
+
+The results of every run name their task, stages and objects (``results.json``), so the reports
+need nothing but the results files.
+"""
+
+from __future__ import annotations
+
+import abc
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+class TaskEnv(abc.ABC):
+    """What an evaluation needs from a task's env (the evaluator and rollout use nothing else).
+
+    ``reset(object_name, seed)`` returns the first observation; ``step(action)`` runs one camera
+    period with ``action`` (float32[15], the predicted leader angle/velocity/torque) as the
+    reference and returns ``(observation, {stage: bool})`` (stages reached so far), one camera
+    period (``1 / camera_hz`` s) later. An
+    observation has ``images`` (camera name -> uint8[H, W, 3]), ``state`` (float32[15]) and ``t``
+    (seconds since reset). ``joint_limits`` are the (lower, upper) bounds of the 5 angle channels
+    a reference may use.
+    """
+
+    camera_names: tuple[str, ...] = ()
+    camera_hz: float  # step() calls per second of env time (the policy's query rate)
+    joint_limits: tuple[Any, Any]
+    # The source kinds (source.kind) whose config the env is built from; None = any (the env needs
+    # nothing from it). A policy trained on another kind is rolled out with eval.env_source.
+    source_kinds: tuple[str, ...] | None = None
+
+    @abc.abstractmethod
+    def reset(self, object_name: str, seed: int): ...
+
+    @abc.abstractmethod
+    def step(self, action): ...
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class TaskObject:
+    name: str
+    trained: bool  # part of the training demonstrations (the table's trained / untrained groups)
+    label: str  # as printed in tables
+
+
+@dataclass(frozen=True)
+class Task:
+    name: str
+    stages: tuple[str, ...]
+    objects: dict[str, TaskObject]  # in table order
+    paper_table: str | None = None
+    title: str = ""  # as printed above tables; default: the name
+    env: Mapping | None = field(default=None, compare=False)  # the env's config (_target_ + kwargs)
+
+    @property
+    def object_names(self) -> list[str]:
+        return list(self.objects)
+
+    @classmethod
+    def from_cfg(cls, cfg: Mapping, key: str = "task") -> Task:
+        """Validate a task config; every error names ``key.<field>`` and what is wrong."""
+        from omegaconf import DictConfig, OmegaConf
+
+        if isinstance(cfg, DictConfig):
+            cfg = OmegaConf.to_container(cfg, resolve=True)
+        if not isinstance(cfg, Mapping):
+            raise ValueError(f"{key}: expected a mapping (name, stages, objects, env), got {cfg!r}")
+        name = cfg.get("name")
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise ValueError(f"{key}.name must be an identifier-like string, got {name!r}")
+        stages = cfg.get("stages")
+        if not isinstance(stages, (list, tuple)) or not stages:
+            raise ValueError(f"{key}.stages must be a non-empty list of stage names, got {stages!r}")
+        for s in stages:
+            if not isinstance(s, str) or not _NAME.match(s) or s in ("total", "trials"):
+                raise ValueError(f"{key}.stages: {s!r} is not a usable stage name (identifier-like, "
+                                 "not 'total' or 'trials', which are table columns)")
+        if len(set(stages)) != len(stages):
+            raise ValueError(f"{key}.stages has duplicates: {list(stages)}")
+        objects = cfg.get("objects")
+        if not isinstance(objects, Mapping) or not objects:
+            raise ValueError(f"{key}.objects must map object names to {{trained: bool}}, got {objects!r}")
+        objs: dict[str, TaskObject] = {}
+        for obj, spec in objects.items():
+            where = f"{key}.objects.{obj}"
+            if not isinstance(obj, str) or not obj:
+                raise ValueError(f"{key}.objects: object names must be non-empty strings, got {obj!r}")
+            spec = spec if spec is not None else {}
+            if not isinstance(spec, Mapping) or not isinstance(spec.get("trained"), bool):
+                raise ValueError(f"{where}.trained must be true or false, got {spec!r}")
+            label = spec.get("label", obj.replace("_", " ").capitalize())
+            if not isinstance(label, str):
+                raise ValueError(f"{where}.label must be a string, got {label!r}")
+            objs[obj] = TaskObject(obj, spec["trained"], label)
+        paper = cfg.get("paper_table")
+        if paper is not None and not isinstance(paper, str):
+            raise ValueError(f"{key}.paper_table must be null or a dotted path, got {paper!r}")
+        title = cfg.get("title") or name
+        if not isinstance(title, str):
+            raise ValueError(f"{key}.title must be a string, got {title!r}")
+        env = cfg.get("env")
+        if env is not None and not (isinstance(env, Mapping) and isinstance(env.get("_target_"), str)):
+            raise ValueError(f"{key}.env must be null (nothing to roll out) or hold a _target_ "
+                             f"(a dabi_exp.task.TaskEnv subclass), got {env!r}")
+        return cls(name, tuple(stages), objs, paper, title, env)
+
+    def check_objects(self, names: Iterable[str], where: str) -> list[str]:
+        """Return ``names`` as a list, or raise naming ``where`` and the objects the task lacks."""
+        names = list(names)
+        unknown = [n for n in names if n not in self.objects]
+        if unknown:
+            raise ValueError(f"{where}: unknown object(s) {unknown} for task {self.name!r}; its objects "
+                             f"are {self.object_names}")
+        return names
+
+    def env_class(self) -> type:
+        """The env's class, resolved and type-checked without building anything."""
+        from dabi_exp.targets import resolve_target
+
+        if self.env is None:
+            raise ValueError(f"task {self.name!r} has no env (task.env is null): nothing to roll out in")
+        return resolve_target(self.env, TaskEnv, "task.env")
+
+    def make_env(self, source_cfg) -> TaskEnv:
+        """Build the env with ``source_cfg`` (the sim settings of the rollouts) and the rest of
+        ``task.env`` as keyword arguments."""
+        from dabi_exp.targets import instantiate_checked
+
+        self.env_class()
+        return instantiate_checked(self.env, TaskEnv, "task.env", source_cfg=source_cfg)
+
+    def results_fields(self) -> dict:
+        """What every results.json of this task records about it (the reports read these)."""
+        return {"task": self.name, "task_title": self.title, "stages": list(self.stages),
+                "paper_table": self.paper_table}
+
+
+def load_paper_table(path: str | None) -> dict | None:
+    """``{method: {object: {stage|total: percent}}}`` from a dotted path (``pkg.module.NAME``)."""
+    if not path:
+        return None
+    import importlib
+
+    module, _, attr = path.rpartition(".")
+    try:
+        table = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError, ValueError) as e:
+        raise ValueError(f"paper_table={path!r}: cannot import it ({e})") from None
+    if not isinstance(table, Mapping):
+        raise ValueError(f"paper_table={path!r} is a {type(table).__name__}, not a mapping")
+    return table
+
+
+def load_task(name: str = "put_in_drawer") -> Task:
+    """A packaged task by name (``conf/task/<name>.yaml``), outside any Hydra app."""
+    from omegaconf import OmegaConf
+
+    from dabi_exp.conf import CONF_DIR
+
+    path = CONF_DIR / "task" / f"{name}.yaml"
+    if not path.is_file():
+        raise ValueError(f"task={name}: no packaged task (looked for {path})")
+    return Task.from_cfg(OmegaConf.load(path), key=f"task ({path})")
+
+
+def default_task() -> Task:
+    """Put-in-Drawer, for callers that predate tasks (evaluate_checkpoint without ``task``)."""
+    return load_task("put_in_drawer")
+
+
+def env_source_cfg(source_cfg, eval_cfg):
+    """The source config a task's env is built from: ``eval.env_source`` when set (a packaged
+    source choice such as ``sim``, or a path to a source YAML), else the run's own source (so a
+    sim-trained policy is rolled out in the sim it was trained in)."""
+    from omegaconf import OmegaConf
+
+    from dabi_exp.conf import CONF_DIR
+
+    choice = eval_cfg.get("env_source") if eval_cfg is not None else None
+    if choice is None:
+        return source_cfg
+    path = Path(str(choice)).expanduser()
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ValueError(f"eval.env_source={choice}: no such file")
+        return OmegaConf.load(path)
+    packaged = CONF_DIR / "source" / f"{choice}.yaml"
+    if not packaged.is_file():
+        raise ValueError(f"eval.env_source={choice}: neither a YAML file nor a packaged source choice "
+                         f"(sim, real)")
+    return OmegaConf.load(packaged)
+
+
+def check_env_source(task: Task, source_cfg) -> None:
+    """Fail before any work when the task's env can't be built from ``source_cfg``'s kind."""
+    cls = task.env_class()
+    kinds = getattr(cls, "source_kinds", None)
+    kind = source_cfg.get("kind") if source_cfg is not None else None
+    if kinds is not None and kind not in kinds:
+        raise ValueError(
+            f"task {task.name!r}: its env {cls.__qualname__} is built from a source of kind "
+            f"{' or '.join(kinds)}, but the rollouts would get source.kind={kind}: set "
+            f"eval.env_source (e.g. eval.env_source=sim, or a path to a source YAML) or eval.enabled=false")
