@@ -1,5 +1,11 @@
 # Rollouts of the trained policy in the task's env (Put-in-Drawer: the PyBullet sim, Table II protocol).
 enabled: true
+# The checkpoint evaluated into eval/results.json, fixed before training: last | best_val | a step
+# count N. best_val selects on validation loss (with data.split=copies: near-copies of training data).
+checkpoint: last
+# More optimizer-step counts to keep and evaluate from the same run (a budget curve for the cost of
+# one training run), each into eval/step_<N>/results.json; [] for none.
+curve_steps: []
 # The source config the task's env is built from: null = the run's own source (a sim-trained
 # policy is rolled out in the sim it was trained in); a packaged source choice (`sim`) or a path
 # to a source YAML to roll out a policy trained on another source (e.g. source=real).
