@@ -7,7 +7,9 @@ functions with composed configs.
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -17,6 +19,9 @@ from dabi_exp.recording import load_dataset
 from dabi_exp.source import prepare_recordings, source_kind
 from dabi_exp.targets import instantiate_checked
 from dabi_exp.task import Task, check_env_source, env_source_cfg
+
+if TYPE_CHECKING:
+    from dabi_exp.policy.plugin import ModelSpec
 
 log = logging.getLogger(__name__)
 
@@ -35,10 +40,25 @@ def check_sim_window(augmenter: Augmenter, source_cfg: DictConfig) -> None:
         augmenter.check_ratio(float(source_cfg.robot_hz) / float(source_cfg.camera_hz))
 
 
+@dataclass(frozen=True)
+class RunPlan:
+    """The parts of one job's config that are parsed into objects, once, at start."""
+
+    augmenter: Augmenter
+    task: Task
+    model: ModelSpec  # the policy class (model._target_) and its typed config
+
+
 def check_config(cfg: DictConfig) -> Augmenter:
     """Everything that can be checked before any recording or training starts."""
+    return parse_run(cfg).augmenter
+
+
+def parse_run(cfg: DictConfig) -> RunPlan:
+    """Check everything that can be checked before any recording or training starts, and keep
+    what was parsed (each part then gets only what it needs)."""
     from dabi_exp.config_values import check_seed, check_threads
-    from dabi_exp.policy.config import BiActConfig
+    from dabi_exp.policy.plugin import ModelSpec
     from dabi_exp.policy.training import validate_trainer_cfg
 
     check_seed(cfg.get("seed", 0))
@@ -48,7 +68,7 @@ def check_config(cfg: DictConfig) -> Augmenter:
     augmenter = build_augmenter(cfg.augment)
     if kind == "sim" and cfg.augment.get("ratio", "auto") == "auto":
         check_sim_window(augmenter, cfg.source)
-    BiActConfig.from_cfg(cfg.model)  # ValueError naming model.<key>
+    model = ModelSpec.from_cfg(cfg.model)  # model._target_ checked, then ValueError naming model.<key>
     validate_trainer_cfg(cfg.trainer)  # ValueError naming trainer.<key>
     check_protocol_cfg(cfg)  # data.sampling/split, schedule.*, eval.checkpoint/curve_steps
     if cfg.eval.enabled and task.env is not None:
@@ -56,7 +76,7 @@ def check_config(cfg: DictConfig) -> Augmenter:
 
         check_eval_cfg(cfg.eval, task)
         check_env_source(task, env_source_cfg(cfg.source, cfg.eval))
-    return augmenter
+    return RunPlan(augmenter, task, model)
 
 
 def check_protocol_cfg(cfg: DictConfig) -> None:
@@ -106,30 +126,29 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path) -> dict | None:
 
     run_dir = Path(run_dir)
     route_lightning_logs_through_hydra()
-    augmenter = check_config(cfg)
+    plan = parse_run(cfg)
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
     write_resolved_config(cfg, run_dir)
     root = prepare_recordings(cfg.source, cfg.cache_dir)
     episodes = load_dataset(root, progress=True)
-    datamodule = DabiDataModule(episodes, augmenter, chunk_size=cfg.data.chunk_size,
+    datamodule = DabiDataModule(episodes, plan.augmenter, chunk_size=cfg.data.chunk_size,
                                 batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
                                 split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers,
                                 sampling=str(cfg.data.get("sampling", "frames")),
                                 split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed))
     datamodule.setup()  # plan errors (e.g. a non-integer ratio) surface before training
     log.info("Method %s: %s", cfg.method, datamodule.train_dataset.describe())
-    checkpoint = train_policy(cfg, datamodule, run_dir, resume=bool(cfg.resume))
+    checkpoint = train_policy(cfg, datamodule, run_dir, resume=bool(cfg.resume), model=plan.model)
     record_training_run(cfg, run_dir)
     if not cfg.eval.enabled:
         log.info("eval.enabled=false: skipping evaluation")
         return None
-    task = Task.from_cfg(cfg.task)
-    if task.env is None:
-        log.info("task %s has no env: evaluate %s on the robot", task.name, checkpoint)
+    if plan.task.env is None:
+        log.info("task %s has no env: evaluate %s on the robot", plan.task.name, checkpoint)
         return None
     from dabi_exp.evaluation.checkpoints import evaluate_run
     from dabi_exp.report import run_table
 
-    results = evaluate_run(cfg, run_dir)  # eval.checkpoint's checkpoint, then eval.curve_steps
+    results = evaluate_run(cfg, run_dir, task=plan.task)  # eval.checkpoint's checkpoint, then eval.curve_steps
     print(run_table(run_dir))
     return results

@@ -62,7 +62,7 @@ def test_evaluate_checkpoint_refuses_frames_of_another_size(tmp_path):
     from dabi_exp.policy import BiActLightningModule
     from dabi_exp.policy.synthetic import SyntheticDataModule
 
-    tiny = {"chunk_size": 4, "batch_size": 4, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
+    tiny = {"chunk_size": 4, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
             "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "backbone": {"name": "small_cnn", "channels": [8]}}
     dm = SyntheticDataModule(n_val=0, chunk_size=4, image_shape=(24, 32))
     module = BiActLightningModule(tiny, dm.camera_names, dm.image_shape, stats=dm.stats)

@@ -10,7 +10,7 @@ import torch
 from dabi_exp.policy import BiActLightningModule, TemporalEnsembler, load_policy
 from dabi_exp.policy.synthetic import SyntheticDataModule
 
-TINY = {"chunk_size": 4, "batch_size": 4, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
+TINY = {"chunk_size": 4, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
             "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "dropout": 0.1, "kl_weight": 1.0,
             "backbone": {"name": "small_cnn", "channels": [8, 16], "lr": 1e-3}}
 

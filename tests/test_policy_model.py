@@ -8,7 +8,7 @@ from omegaconf import OmegaConf
 from dabi_exp.conf import CONF_DIR
 from dabi_exp.policy import BiActConfig, BiActLightningModule, Normalizer, kl_divergence, masked_l1
 
-TINY = {"chunk_size": 5, "batch_size": 4, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
+TINY = {"chunk_size": 5, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
             "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "dropout": 0.0, "kl_weight": 1.0,
             "backbone": {"name": "small_cnn", "channels": [8, 16], "lr": 1e-3}}
 CAMS = ["overhead", "gripper"]
@@ -47,8 +47,7 @@ def test_paper_config_builds_with_expected_sizes():
     cfg = BiActConfig.from_cfg(OmegaConf.load(CONF_DIR / "model" / "bi_act.yaml"))
     assert (cfg.hidden_dim, cfg.dim_feedforward, cfg.enc_layers, cfg.dec_layers, cfg.nheads) == (512, 3200, 4, 1, 8)
     assert (cfg.kl_weight, cfg.lr, cfg.backbone.lr, cfg.weight_decay) == (10.0, 1e-5, 1e-5, 1e-4)
-    assert (cfg.batch_size, cfg.chunk_size, cfg.latent_dim, cfg.dropout, cfg.backbone.name) == (
-        8, 100, 32, 0.1, "resnet18")
+    assert (cfg.chunk_size, cfg.latent_dim, cfg.dropout, cfg.backbone.name) == (100, 32, 0.1, "resnet18")
     small = BiActConfig.from_cfg(OmegaConf.load(CONF_DIR / "model" / "bi_act_small.yaml"))
     assert small.backbone.name == "small_cnn"
 

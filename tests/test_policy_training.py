@@ -11,7 +11,7 @@ from dabi_exp.conf import CONF_DIR, compose_config
 from dabi_exp.policy import BiActLightningModule, load_policy, train_policy
 from dabi_exp.policy.synthetic import SyntheticChunkDataset, SyntheticDataModule
 
-TINY = {"chunk_size": 5, "batch_size": 4, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
+TINY = {"chunk_size": 5, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
             "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "dropout": 0.0, "kl_weight": 1.0,
             "backbone": {"name": "small_cnn", "channels": [8, 16], "lr": 1e-3}}
 
@@ -177,5 +177,5 @@ def test_real_config_groups_compose_and_validate():
                 mc = BiActConfig.from_cfg(cfg.model)
                 tc = validate_trainer_cfg(cfg.trainer)
                 assert tc["max_steps"] > 0 and mc.chunk_size >= 1
-                assert {"chunk_size", "batch_size", "lr"} <= set(cfg.model)
+                assert {"_target_", "chunk_size", "lr"} <= set(cfg.model) and "batch_size" not in cfg.model
                 assert {"name", "weights"} <= set(cfg.model.backbone)

@@ -18,7 +18,7 @@ from dabi_exp.policy.schedule import Schedule
 from dabi_exp.recording import load_dataset
 from dabi_exp.source.synthetic import write_synthetic_dataset
 
-TINY = {"chunk_size": 3, "batch_size": 8, "lr": 1e-3, "hidden_dim": 16, "dim_feedforward": 32,
+TINY = {"chunk_size": 3, "lr": 1e-3, "hidden_dim": 16, "dim_feedforward": 32,
         "enc_layers": 1, "dec_layers": 1, "style_enc_layers": 1, "nheads": 2, "dropout": 0.0,
         "kl_weight": 1.0, "backbone": {"name": "small_cnn", "channels": [4], "lr": 1e-3}}
 

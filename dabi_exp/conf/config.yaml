@@ -33,7 +33,8 @@ resume: false
 
 data:
   chunk_size: ${model.chunk_size}
-  batch_size: ${model.batch_size}
+  # Samples per optimiser step (per device under DDP): a data setting, whatever the policy.
+  batch_size: 8
   # Units held out for validation; 0 trains on every demo.
   val_fraction: 0.2
   split_seed: 1234

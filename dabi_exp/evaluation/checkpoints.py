@@ -40,7 +40,7 @@ def protocol_fields(record: dict, selected: Selected, curve: bool) -> dict:
     return fields
 
 
-def evaluate_run(cfg: DictConfig, run_dir: str | Path) -> dict:
+def evaluate_run(cfg: DictConfig, run_dir: str | Path, task=None) -> dict:
     """Roll out the primary and the curve checkpoints of ``run_dir``; returns the primary results."""
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
     from dabi_exp.task import Task, env_source_cfg
@@ -49,7 +49,7 @@ def evaluate_run(cfg: DictConfig, run_dir: str | Path) -> dict:
     eval_dir = run_dir / "eval"
     record = read_training_record(run_dir)
     primary, curve = TrainingProtocol.from_cfg(cfg).select(record)
-    task = Task.from_cfg(cfg.task)
+    task = task or Task.from_cfg(cfg.task)
 
     def run(selected: Selected, out_dir: Path, is_curve: bool) -> dict:
         log.info("Evaluating %s checkpoint at step %d: %s", selected.rule, selected.step, selected.path)

@@ -28,8 +28,10 @@ def preflight(env, policy, object_name: str, seed: int, checkpoint: str = "the c
             f"{checkpoint} was trained on camera(s) {list(policy.camera_names)} but the env has "
             f"{env_cams}: camera(s) {missing} missing")
     dims = 3 * len(np.asarray(env.joint_limits[0]))  # [angle, velocity, torque] x joints
-    cfg = policy.config
-    for what, value in (("state_dim", cfg.state_dim), ("action_dim", cfg.action_dim)):
+    def dim(what: str) -> int:  # an InferencePolicy says it; other policy objects through .config
+        return getattr(policy, what) if hasattr(policy, what) else getattr(policy.config, what)
+
+    for what, value in (("state_dim", dim("state_dim")), ("action_dim", dim("action_dim"))):
         if int(value) != dims:
             raise EvaluationSetupError(
                 f"{checkpoint} has model.{what}={value} but the env's robot has "
@@ -50,10 +52,10 @@ def preflight(env, policy, object_name: str, seed: int, checkpoint: str = "the c
                 f"camera {cam!r} at {img.shape[0]}x{img.shape[1]}: set source.image.height="
                 f"{want[0]} source.image.width={want[1]} (or evaluate with the run's source)")
     state = np.asarray(obs.state)
-    if state.shape != (int(cfg.state_dim),):
+    if state.shape != (int(dim("state_dim")),):
         raise EvaluationSetupError(f"the env's state has shape {list(state.shape)}, {checkpoint} "
-                                   f"expects [{cfg.state_dim}]")
+                                   f"expects [{dim('state_dim')}]")
     chunk = np.asarray(policy(observation_images(obs, policy.camera_names), obs.state))
-    if chunk.shape != (int(policy.chunk_size), int(cfg.action_dim)):
+    if chunk.shape != (int(policy.chunk_size), int(dim("action_dim"))):
         raise EvaluationSetupError(f"{checkpoint} predicts chunks of shape {list(chunk.shape)}, "
-                                   f"expected [{policy.chunk_size}, {cfg.action_dim}]")
+                                   f"expected [{policy.chunk_size}, {dim('action_dim')}]")

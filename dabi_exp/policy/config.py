@@ -25,8 +25,7 @@ class BackboneConfig:
 
 @dataclass
 class BiActConfig:
-    chunk_size: int = 100  # k: actions predicted per step (at camera rate)
-    batch_size: int = 8
+    chunk_size: int = 100  # k: actions predicted per step (at camera rate); the batch size is data.batch_size
     lr: float = 1e-5  # transformer / heads learning rate
     weight_decay: float = 1e-4
     kl_weight: float = 10.0  # beta
@@ -46,7 +45,13 @@ class BiActConfig:
         return asdict(self)
 
     @classmethod
-    def from_cfg(cls, cfg: Mapping[str, Any] | Any, check_weights_file: bool = True) -> BiActConfig:
+    def from_cfg(cls, cfg: Mapping[str, Any] | Any, check_weights_file: bool = True,
+                 from_checkpoint: bool = False) -> BiActConfig:
+        """Parse and validate ``model``; an instance passes through (already validated once).
+        ``from_checkpoint`` accepts the ``batch_size`` key checkpoints written before
+        ``data.batch_size`` owned it stored (it never shaped the model)."""
+        if isinstance(cfg, BiActConfig):
+            return cfg
         try:  # DictConfig -> plain containers, resolving interpolations
             from omegaconf import DictConfig, OmegaConf
 
@@ -54,9 +59,12 @@ class BiActConfig:
                 cfg = OmegaConf.to_container(cfg, resolve=True)
         except ImportError:  # pragma: no cover
             pass
-        if isinstance(cfg, BiActConfig):
-            cfg = cfg.to_dict()
         cfg = dict(cfg)
+        if "batch_size" in cfg:
+            if not from_checkpoint:
+                raise ValueError("model.batch_size: the batch size is a data setting now; set "
+                                 f"data.batch_size={cfg['batch_size']} instead")
+            cfg.pop("batch_size")
         allowed = {f.name for f in fields(cls)} | {"name"}
         unknown = sorted(k for k in cfg if k not in allowed and not str(k).startswith("_"))
         if unknown:
@@ -79,7 +87,7 @@ class BiActConfig:
             if not cond:
                 raise ValueError(f"model.{key} {what}, got {getattr_path(self, key)!r}")
 
-        for key in ("chunk_size", "batch_size", "hidden_dim", "dim_feedforward", "enc_layers", "dec_layers",
+        for key in ("chunk_size", "hidden_dim", "dim_feedforward", "enc_layers", "dec_layers",
                     "style_enc_layers", "nheads", "latent_dim", "state_dim", "action_dim"):
             value = getattr(self, key)
             need(isinstance(value, int) and not isinstance(value, bool) and value >= 1, key,

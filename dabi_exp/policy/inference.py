@@ -8,22 +8,25 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .lightning_module import BiActLightningModule
+from .plugin import PolicyModule, module_from_checkpoint
 
 
-class BiActPolicy:
+class InferencePolicy:
     """A trained policy in eval mode: ``policy(images, state) -> float32[k, 15]`` leader actions
     (robot units). ``images``: uint8 [n_cams, 3, H, W] (numpy or torch, cameras in
     ``policy.camera_names`` order) or a dict name -> uint8 [H, W, 3]. ``state``: float32[15]
-    follower in robot units. The latent is z = 0 (the prior mean), as in ACT."""
+    follower in robot units. Works for any :class:`~dabi_exp.policy.plugin.PolicyModule` (Bi-ACT:
+    the latent is z = 0, the prior mean, as in ACT)."""
 
-    def __init__(self, module: BiActLightningModule, device: str | torch.device = "cpu") -> None:
+    def __init__(self, module: PolicyModule, device: str | torch.device = "cpu") -> None:
         self.device = torch.device(device)
         self.module = module.to(self.device).eval()
         self.camera_names: list[str] = list(module.camera_names)
         self.image_shape: tuple[int, int] = tuple(module.image_shape)
-        self.chunk_size: int = module.cfg.chunk_size
-        self.config = module.cfg
+        self.chunk_size: int = int(module.chunk_size)
+        self.state_dim: int = int(getattr(module, "state_dim", 15))
+        self.action_dim: int = int(getattr(module, "action_dim", 15))
+        self.config = getattr(module, "cfg", None)
 
     def _images_tensor(self, images) -> torch.Tensor:
         if isinstance(images, Mapping):
@@ -47,16 +50,17 @@ class BiActPolicy:
     def __call__(self, images, state) -> np.ndarray:
         img = self._images_tensor(images)
         st = torch.as_tensor(np.asarray(state, dtype=np.float32), device=self.device)
-        if st.shape != (self.config.state_dim,):
-            raise ValueError(f"state shape {tuple(st.shape)} != ({self.config.state_dim},)")
+        if st.shape != (self.state_dim,):
+            raise ValueError(f"state shape {tuple(st.shape)} != ({self.state_dim},)")
         out = self.module.predict_actions(img, st.unsqueeze(0))[0]
         return out.cpu().numpy().astype(np.float32, copy=False)
 
 
-def load_policy(checkpoint_path: str | Path, device: str | torch.device = "cpu") -> BiActPolicy:
-    """Load ``last.ckpt`` (or any checkpoint train_policy wrote). The normaliser comes from the
-    checkpoint; pretrained backbone files named in its config are not needed (their weights are in
-    the state dict). Raises FileNotFoundError / ValueError for a missing or corrupt file."""
+def load_policy(checkpoint_path: str | Path, device: str | torch.device = "cpu") -> InferencePolicy:
+    """Load ``last.ckpt`` (or any checkpoint train_policy wrote) as the policy class it records.
+    The normaliser comes from the checkpoint; pretrained backbone files named in its config are not
+    needed (their weights are in the state dict). Raises FileNotFoundError / ValueError for a
+    missing or corrupt file."""
     path = Path(checkpoint_path)
     if not path.is_file():
         raise FileNotFoundError(f"policy checkpoint not found: {path}")
@@ -66,14 +70,14 @@ def load_policy(checkpoint_path: str | Path, device: str | torch.device = "cpu")
         raise ValueError(f"cannot read policy checkpoint {path}: {exc}") from exc
     if not isinstance(ckpt, dict) or "state_dict" not in ckpt or "hyper_parameters" not in ckpt:
         raise ValueError(f"{path} is not a Bi-ACT Lightning checkpoint (no state_dict / hyper_parameters)")
-    hp = ckpt["hyper_parameters"]
     try:
-        module = BiActLightningModule(hp["model_cfg"], hp["camera_names"], hp["image_shape"],
-                                      stats=None, load_backbone_weights=False)
-        module.load_state_dict(ckpt["state_dict"], strict=True)
+        module = module_from_checkpoint(ckpt, str(path))
     except (KeyError, RuntimeError, ValueError) as exc:
-        raise ValueError(f"{path} does not match the Bi-ACT model it describes: {exc}") from exc
-    return BiActPolicy(module, device=device)
+        raise ValueError(f"{path} does not match the policy model it describes: {exc}") from exc
+    return InferencePolicy(module, device=device)
+
+
+BiActPolicy = InferencePolicy  # the name before policies were pluggable
 
 
 class TemporalEnsembler:

@@ -10,41 +10,55 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import lightning.pytorch as pl
 import numpy as np
 import torch
 
 from .bi_act import BiActModel, kl_divergence, masked_l1
 from .config import BiActConfig
 from .normalizer import Normalizer
+from .plugin import PolicyModule
 from .schedule import attach_schedule
 
 
-class BiActLightningModule(pl.LightningModule):
+class BiActLightningModule(PolicyModule):
+    """Bi-ACT (``model._target_: dabi_exp.policy.BiActLightningModule``): ACT's CVAE transformer on
+    bilateral-control states."""
+
     def __init__(
         self,
-        model_cfg: Mapping[str, Any],
+        model_cfg: BiActConfig | Mapping[str, Any],
         camera_names: Sequence[str],
         image_shape: Sequence[int],
         stats: Mapping[str, np.ndarray] | None = None,
         load_backbone_weights: bool = True,
     ) -> None:
         super().__init__()
-        cfg = BiActConfig.from_cfg(model_cfg, check_weights_file=load_backbone_weights)
+        cfg = BiActConfig.from_cfg(model_cfg, check_weights_file=load_backbone_weights)  # typed: as is
         # Plain containers only, so the checkpoint loads with weights_only-style unpickling.
         self.save_hyperparameters(
             {"model_cfg": cfg.to_dict(), "camera_names": list(camera_names),
-             "image_shape": [int(s) for s in image_shape]}
+             "image_shape": [int(s) for s in image_shape], **self.checkpoint_hparams(cfg)}
         )
         self.cfg = cfg
         self.camera_names = list(camera_names)
         self.image_shape = tuple(int(s) for s in image_shape)
+        self.chunk_size, self.state_dim, self.action_dim = cfg.chunk_size, cfg.state_dim, cfg.action_dim
         self.normalizer = Normalizer(cfg.state_dim, cfg.action_dim)
         if stats is not None:
             self.normalizer.set_stats(stats)
         self.model = BiActModel(cfg, load_backbone_weights=load_backbone_weights)
         # (Schedule, total optimizer steps) set by train_policy; None = constant learning rates
         self.lr_schedule = None
+
+    @classmethod
+    def parse_config(cls, model_cfg, check_files: bool = True) -> BiActConfig:
+        return BiActConfig.from_cfg(model_cfg, check_weights_file=check_files)
+
+    @classmethod
+    def from_checkpoint_hparams(cls, hparams) -> BiActLightningModule:
+        # pretrained backbone files are not needed: their weights are in the state dict
+        cfg = BiActConfig.from_cfg(hparams["model_cfg"], check_weights_file=False, from_checkpoint=True)
+        return cls(cfg, hparams["camera_names"], hparams["image_shape"], stats=None, load_backbone_weights=False)
 
     # -- loss -------------------------------------------------------------------------------
     def compute_loss(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:

@@ -8,16 +8,15 @@ from typing import Any
 
 import lightning.pytorch as pl
 import torch
-from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from lightning.fabric.utilities.exceptions import MisconfigurationException
+from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from omegaconf import DictConfig, OmegaConf
 
 from .budget import apply_budget, plan_budget, pop_budget_keys
 from .checkpoint_rule import SaveAtSteps
-from .config import BiActConfig
-from .lightning_module import BiActLightningModule
 from .loggers import build_loggers
 from .metrics_logger import MetricsCSVLogger
+from .plugin import ModelSpec
 from .protocol import TrainingProtocol, write_training_record
 
 log = logging.getLogger(__name__)
@@ -100,15 +99,18 @@ def _checkpoint_step(path: Path) -> int | None:
         return None
 
 
-def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = False) -> Path:
-    """Train Bi-ACT per ``cfg.model`` / ``cfg.trainer``; returns ``run_dir/checkpoints/last.ckpt``.
+def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = False,
+                 model: ModelSpec | None = None) -> Path:
+    """Train the policy ``cfg.model`` names (``model._target_``, Bi-ACT by default) per
+    ``cfg.trainer``; returns ``run_dir/checkpoints/last.ckpt``. ``model``: the already parsed
+    ``cfg.model`` (the pipeline parses it once, at start).
 
     Writes ``run_dir/metrics.csv`` (train/val loss, l1, kl) and ``run_dir/checkpoints/`` (``last.ckpt``
     plus ``best-*.ckpt`` by ``val/loss`` when the data module has a validation set). With ``resume``
     and an existing ``last.ckpt``, continues from it (same step count, optimiser, RNG-free loaders).
     """
     run_dir = Path(run_dir)
-    model_cfg = BiActConfig.from_cfg(cfg.model)  # ValueError naming model.<key>
+    model = model or ModelSpec.from_cfg(cfg.model)  # ValueError naming model.<key>
     trainer_kwargs = validate_trainer_cfg(cfg.trainer)
     budget = pop_budget_keys(OmegaConf.to_container(cfg.trainer, resolve=True)
                              if isinstance(cfg.trainer, DictConfig) else dict(cfg.trainer))
@@ -119,7 +121,7 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     stats = _stats_of(datamodule)
     camera_names = list(datamodule.camera_names)
     image_shape = tuple(datamodule.image_shape)
-    module = BiActLightningModule(model_cfg.to_dict(), camera_names, image_shape, stats=stats)
+    module = model.build(camera_names, image_shape, stats)
     has_val = getattr(datamodule, "val_dataset", None) is not None and len(datamodule.val_dataset) > 0
 
     ckpt_dir = run_dir / "checkpoints"

@@ -2,8 +2,9 @@
 # hyperparameters; values marked [ACT] are ACT's published defaults (Zhao et al. 2023, ALOHA),
 # taken as the assumption. [Bi-ACT] = stated in the Bi-ACT/DABI papers.
 name: bi_act
+# The policy class (a dabi_exp.policy.PolicyModule); the keys below are its config.
+_target_: dabi_exp.policy.BiActLightningModule
 chunk_size: 100           # [ACT] k; Bi-ACT's k is unpublished (assumption). Actions at camera rate (100 Hz).
-batch_size: 8             # [ACT]
 lr: 1.0e-5                # [ACT] transformer + heads
 weight_decay: 1.0e-4      # [ACT] AdamW
 kl_weight: 10.0           # [ACT] beta

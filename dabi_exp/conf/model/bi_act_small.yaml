@@ -3,8 +3,9 @@
 # batch 8, 2 cameras x 96x128 on 2 CPU cores (see benchmarks/train_throughput.py). None of these
 # values come from the papers; lr is raised because the model is small and trained from scratch.
 name: bi_act_small
+# The policy class (a dabi_exp.policy.PolicyModule); the keys below are its config.
+_target_: dabi_exp.policy.BiActLightningModule
 chunk_size: 20            # 0.2 s at 100 Hz
-batch_size: 8
 lr: 1.0e-4
 weight_decay: 1.0e-4
 kl_weight: 10.0
