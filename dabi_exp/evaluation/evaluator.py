@@ -62,8 +62,12 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
     video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
     objects = eval_objects(eval_cfg, task)
     trials = int(eval_cfg.trials)
+    from dabi_exp.provenance import provenance
+
     results = {"method": method, "seed": int(seed), **task.results_fields(), "checkpoint": str(checkpoint),
-               "objects": []}
+               "objects": [],
+               # evaluation's code/torch/threads, and training's as stored in the checkpoint
+               "provenance": {**provenance(), "training": policy.provenance}}
     latencies: list[float] = []
     t0 = time.perf_counter()
     errored = 0

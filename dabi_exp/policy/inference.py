@@ -27,6 +27,7 @@ class InferencePolicy:
         self.state_dim: int = int(getattr(module, "state_dim", 15))
         self.action_dim: int = int(getattr(module, "action_dim", 15))
         self.config = getattr(module, "cfg", None)
+        self.provenance: dict | None = None
 
     def _images_tensor(self, images) -> torch.Tensor:
         if isinstance(images, Mapping):
@@ -74,7 +75,9 @@ def load_policy(checkpoint_path: str | Path, device: str | torch.device = "cpu")
         module = module_from_checkpoint(ckpt, str(path))
     except (KeyError, RuntimeError, ValueError) as exc:
         raise ValueError(f"{path} does not match the policy model it describes: {exc}") from exc
-    return InferencePolicy(module, device=device)
+    policy = InferencePolicy(module, device=device)
+    policy.provenance = ckpt.get("provenance")  # what trained it (None for older checkpoints)
+    return policy
 
 
 BiActPolicy = InferencePolicy  # the name before policies were pluggable

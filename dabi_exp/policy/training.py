@@ -12,6 +12,7 @@ from lightning.fabric.utilities.exceptions import MisconfigurationException
 from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from omegaconf import DictConfig, OmegaConf
 
+from .checkpoints import AtomicCheckpointIO, ProvenanceCallback, clean_leftovers, pick_resume_checkpoint
 from .budget import apply_budget, plan_budget, pop_budget_keys
 from .checkpoint_rule import SaveAtSteps
 from .loggers import build_loggers
@@ -126,8 +127,10 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
 
     ckpt_dir = run_dir / "checkpoints"
     last = ckpt_dir / LAST_CKPT
-    resume_from = last if (resume and last.is_file()) else None
-    callbacks: list = []
+    clean_leftovers(ckpt_dir)
+    # the newest intact checkpoint (last.ckpt unless a kill tore it), never a raw EOFError
+    resume_from = pick_resume_checkpoint(ckpt_dir, LAST_CKPT) if resume else None
+    callbacks: list = [ProvenanceCallback()]
     if has_val:
         callbacks.append(ModelCheckpoint(dirpath=ckpt_dir, filename="best-{step}", monitor="val/loss",
                                          mode="min", save_top_k=1, save_last=True, auto_insert_metric_name=False))
@@ -152,6 +155,9 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     trainer_cls = trainer_class(trainer_kwargs)
     trainer_kwargs.pop("_target_", None)
     trainer_kwargs = apply_budget(budget, trainer_kwargs)
+    # every checkpoint save is atomic in checkpoints/ itself (not via $TMPDIR)
+    plugins = trainer_kwargs.pop("plugins", None) or []
+    trainer_kwargs["plugins"] = [AtomicCheckpointIO(), *(plugins if isinstance(plugins, list) else [plugins])]
     try:
         trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
     except (TypeError, ValueError, MisconfigurationException) as e:  # e.g. accelerator=gpu without one
