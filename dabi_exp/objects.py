@@ -1,4 +1,4 @@
-"""The objects of the paper's Table I. Names are a contract (DESIGN.md §5): they appear in
+"""The objects of the paper's Table I. Names are a contract (docs/design.md §7.2, the put_in_drawer task): they appear in
 ``meta.yaml``, ``source.objects``, ``eval.objects`` and every table, in this order."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Multi-rate recordings on disk (DESIGN.md §3, a contract).
+"""Multi-rate recordings on disk (docs/design.md §3, a contract).
 
 One directory per dataset, one sub-directory per episode; real and simulated recordings share the
 format so both meet at :func:`load_dataset`::

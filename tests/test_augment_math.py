@@ -1,4 +1,4 @@
-"""The offsets of every method, pinned exactly (DESIGN.md §4), and their property invariants."""
+"""The offsets of every method, pinned exactly (docs/design.md §4), and their property invariants."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The training sample contract of AugmentedDataset (DESIGN.md §4) and the DataModule."""
+"""The training sample contract of AugmentedDataset (docs/design.md §4) and the DataModule."""
 
 import numpy as np
 import pytest

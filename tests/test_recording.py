@@ -1,4 +1,4 @@
-"""Round trip and every bad input of the recording loader (DESIGN.md §3)."""
+"""Round trip and every bad input of the recording loader (docs/design.md §3)."""
 
 import shutil
 

@@ -1,4 +1,4 @@
-"""The augmenter contract (DESIGN.md §4): one episode's timestamps -> index plans, one per copy.
+"""The augmenter contract (docs/design.md §4): one episode's timestamps -> index plans, one per copy.
 
 ``plan[i]`` is the robot sample paired with camera frame ``i`` in that copy, ``-1`` when the
 frame is dropped from the copy (its window runs off the recording). Plans are cheap index arrays:

@@ -1,4 +1,4 @@
-"""The augmented training view (DESIGN.md §4, a contract): every (episode, copy, frame) sample.
+"""The augmented training view (docs/design.md §4, a contract): every (episode, copy, frame) sample.
 
 A zero-copy view: each copy is an int64 plan over the episode's robot arrays, and images are read
 by index from the episodes' memory-mapped frames, so a 10x augmented dataset costs no more image

@@ -1,5 +1,5 @@
 # PyBullet Put-in-Drawer demonstrations recorded with simulated four-channel bilateral control
-# (DESIGN.md §5). The recording cache is keyed by a hash of this group, so anything here that
+# (docs/design.md §5). The recording cache is keyed by a hash of this group, so anything here that
 # changes the demos changes the hash.
 kind: sim
 # Where the demos go; null -> the shared cache dir chosen by the pipeline (config hash).

@@ -1,4 +1,4 @@
-# How augmented copies are laid out inside one camera period (DESIGN.md §4).
+# How augmented copies are laid out inside one camera period (docs/design.md §4).
 # ratio: robot samples per camera frame; `auto` infers it from the timestamps' median periods.
 ratio: auto
 # copies: augmented copies per episode; `auto` = ratio (10 for 1000 Hz robot / 100 Hz camera).

@@ -58,7 +58,7 @@ def _joint(name, kind, parent, child, xyz, axis, lower, upper, effort, velocity)
 
 
 def arm_urdf() -> str:
-    """URDF text of the OpenMANIPULATOR-X-like arm (offsets, limits, masses of DESIGN.md §5)."""
+    """URDF text of the OpenMANIPULATOR-X-like arm (offsets, limits and masses from ROBOTIS's published OpenMANIPULATOR-X kinematics)."""
     m1, m2, m3, m4, m5 = K.LINK_MASSES
     white, grey, dark = (0.9, 0.9, 0.92, 1), (0.55, 0.55, 0.6, 1), (0.15, 0.15, 0.18, 1)
     j3 = K.JOINT3_ORIGIN

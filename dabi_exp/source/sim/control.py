@@ -1,4 +1,4 @@
-"""Four-channel bilateral control at the robot rate (DESIGN.md §5).
+"""Four-channel bilateral control at the robot rate (docs/design.md §5).
 
 Per joint (4 arm joints + the gripper, a 5-vector per side):
 

@@ -1,4 +1,4 @@
-"""OpenMANIPULATOR-X-like kinematics (DESIGN.md §5), pure numpy.
+"""OpenMANIPULATOR-X-like kinematics (docs/design.md §5), pure numpy.
 
 Numbers are ROBOTIS's published link offsets for the OpenMANIPULATOR-X (metres, in the frame of
 the previous link at zero angles; x forward, z up). joint1 turns about z, joints 2-4 about y; a

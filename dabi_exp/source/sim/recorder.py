@@ -1,4 +1,4 @@
-"""Record the ``source=sim`` demonstrations into a dataset directory (DESIGN.md §3 format)."""
+"""Record the ``source=sim`` demonstrations into a dataset directory (docs/design.md §3 format)."""
 
 from __future__ import annotations
 
