@@ -95,11 +95,14 @@ def main() -> None:
     print(head)
     print("-" * len(head))
     totals = {}
+    from dabi_exp.evaluation.evaluator import eval_objects  # eval.objects: null = the task's
+    from dabi_exp.task import Task
+
     for experiment in args.experiments:
         for method in available:
             cfg = compose_cfg([f"experiment={experiment}", f"augment={method}", *args.set])
             b, frame_epoch, frames = plan(cfg)
-            per_eval = len(cfg.eval.objects) * int(cfg.eval.trials)
+            per_eval = len(eval_objects(cfg.eval, Task.from_cfg(cfg.task))) * int(cfg.eval.trials)
             steps_run, trials = 0, per_eval
             if b is None:
                 print(f"{experiment:<14} {method:<11} {'-':<7} {'-':<9} {'-':<9} {'-':>8} {'-':>8} {0:>9} "
