@@ -11,7 +11,7 @@ import numpy as np
 from torch.utils.data import DataLoader
 
 from dabi_exp.augment import Augmenter
-from dabi_exp.data.augmented_dataset import AugmentedDataset
+from dabi_exp.data.augmented_dataset import AugmentedDataset, BatchGatherDataset, collate_gathered
 from dabi_exp.data.sampling import EpisodicSampler, check_sampling, items_per_epoch, steps_per_epoch
 from dabi_exp.data.split import check_split, split_copies, split_units
 from dabi_exp.recording import Episode
@@ -106,9 +106,10 @@ class DabiDataModule(L.LightningDataModule):
         # episodes: ACT's one random frame per (episode, copy); validation draws are fixed by the seed
         sampler = EpisodicSampler(dataset.index, self.seed if shuffle else self.seed + 1, shuffle) \
             if self.sampling == "episodes" else None
-        return DataLoader(dataset, batch_size=self.batch_size, shuffle=shuffle and sampler is None,
-                          sampler=sampler, num_workers=workers, persistent_workers=workers > 0,
-                          drop_last=False)
+        # BatchGatherDataset: each batch of indices is gathered vectorised (same batches as per item)
+        return DataLoader(BatchGatherDataset(dataset), batch_size=self.batch_size,
+                          shuffle=shuffle and sampler is None, sampler=sampler, num_workers=workers,
+                          persistent_workers=workers > 0, drop_last=False, collate_fn=collate_gathered)
 
     def train_dataloader(self) -> DataLoader:
         self.setup()
