@@ -68,8 +68,8 @@ class InferencePolicy:
             raise ValueError(f"batched images must be uint8 [B, {', '.join(map(str, expected))}], "
                              f"got {img.dtype} {list(img.shape)}")
         st = torch.as_tensor(np.asarray(states, dtype=np.float32))
-        if st.shape != (img.shape[0], self.config.state_dim):
-            raise ValueError(f"batched states shape {tuple(st.shape)} != ({img.shape[0]}, {self.config.state_dim})")
+        if st.shape != (img.shape[0], self.state_dim):
+            raise ValueError(f"batched states shape {tuple(st.shape)} != ({img.shape[0]}, {self.state_dim})")
         out = self.module.predict_actions(img.to(self.device), st.to(self.device))
         return out.cpu().numpy().astype(np.float32, copy=False)
 
