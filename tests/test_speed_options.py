@@ -7,7 +7,7 @@ import torch
 from dabi_exp.policy import BiActLightningModule
 from dabi_exp.policy.speed import apply_speed_options, pop_speed_options
 
-CFG = {"name": "t", "chunk_size": 4, "batch_size": 2, "lr": 1e-3, "weight_decay": 1e-4, "kl_weight": 10.0,
+CFG = {"name": "t", "chunk_size": 4, "lr": 1e-3, "weight_decay": 1e-4, "kl_weight": 10.0,
        "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1, "dec_layers": 1, "style_enc_layers": 1,
        "nheads": 4, "dropout": 0.0, "latent_dim": 8, "state_dim": 15, "action_dim": 15,
        "backbone": {"name": "small_cnn", "channels": [8, 16], "weights": None, "lr": 1e-3}}
