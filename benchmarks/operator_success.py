@@ -12,15 +12,14 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 from omegaconf import OmegaConf
 
+from dabi_exp.conf import CONF_DIR
 from dabi_exp.objects import ALL_OBJECTS, STAGES
 from dabi_exp.source.sim.teleop import Teleop
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
@@ -31,9 +30,9 @@ def main() -> None:
     ap.add_argument("--fixed", action="store_true", help="the scene before placement variation")
     ap.add_argument("--range-scale", type=float, default=1.0, help="widen placement jitter ranges")
     args = ap.parse_args()
-    cfg = OmegaConf.load(ROOT / "conf/source/sim.yaml")
+    cfg = OmegaConf.load(CONF_DIR / "source" / "sim.yaml")
     if args.fixed:
-        fixed = OmegaConf.load(ROOT / "conf/source/sim_fixed.yaml")
+        fixed = OmegaConf.load(CONF_DIR / "source" / "sim_fixed.yaml")
         fixed.pop("defaults")
         cfg = OmegaConf.merge(cfg, fixed)
     cfg.scene.object_jitter = float(cfg.scene.object_jitter) * args.range_scale

@@ -18,11 +18,11 @@ from pathlib import Path
 import pybullet as p
 from omegaconf import OmegaConf
 
+from dabi_exp.conf import CONF_DIR
 from dabi_exp.recording import save_episode
 from dabi_exp.source.sim.recorder import to_episode
-from dabi_exp.source.sim.teleop import Teleop, force_ratio, home_channels, tracking_error
-
-ROOT = Path(__file__).resolve().parents[1]
+from dabi_exp.source.sim.rig import home_channels
+from dabi_exp.source.sim.teleop import Teleop, force_ratio, tracking_error
 
 
 def physics_only(cfg, n: int = 5000) -> float:
@@ -52,7 +52,7 @@ def demo(cfg, obj: str, seed: int, render: bool, save: bool):
 
 
 def fixed_cfg(cfg):
-    fixed = OmegaConf.load(ROOT / "conf/source/sim_fixed.yaml")
+    fixed = OmegaConf.load(CONF_DIR / "source" / "sim_fixed.yaml")
     fixed.pop("defaults")
     return OmegaConf.merge(cfg, fixed)
 
@@ -84,7 +84,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--size", default="48x64")
     args = ap.parse_args()
-    cfg = OmegaConf.load(ROOT / "conf/source/sim.yaml")
+    cfg = OmegaConf.load(CONF_DIR / "source" / "sim.yaml")
     if args.variation:
         h, w = (int(v) for v in args.size.split("x"))
         variation(cfg, args.object, [int(s) for s in args.seeds.split(",")], (h, w))

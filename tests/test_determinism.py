@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from dabi_exp.report.results import WALL_CLOCK_FIELDS
+from dabi_exp.results import WALL_CLOCK_FIELDS
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -243,7 +243,7 @@ def test_evaluation_set_is_one_set_for_every_training_seed():
     source, ev = sim_cfg(), eval_cfg()
     sets = [evaluation_set(source, ev, seed) for seed in (0, 1, 7)]
     assert sets[0] == sets[1] == sets[2]
-    assert len(sets[0]) == len(ev.objects) * ev.trials
+    assert len(sets[0]) == 8 * ev.trials  # eval.objects null: every object of Put-in-Drawer
     seeds = {t.seed for t in sets[0]}
     assert len(seeds) == len(sets[0]) and min(seeds) >= 2**31  # one per trial, above every demo seed
     inside = [t.placement["in_demo_range"] for t in sets[0]]
@@ -256,7 +256,7 @@ def test_evaluation_set_is_one_set_for_every_training_seed():
 
 def test_replay_results_record_each_trial_placement(tmp_path):
     from dabi_exp.evaluation.replay import evaluate_replay
-    from dabi_exp.report.results import load_results
+    from dabi_exp.results import load_results
 
     cfg = sim_cfg()
     r = run_demo(0.4, seed=5, obj="foam_ball", render=True)

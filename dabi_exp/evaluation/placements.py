@@ -31,13 +31,23 @@ def check_placement_cfg(eval_cfg: DictConfig) -> None:
 
 def trial_seed(eval_cfg: DictConfig, seed: int, trial: int, object_name: str | None = None) -> int:
     """Seed of evaluation trial ``trial`` of ``object_name`` for a run with training seed ``seed``."""
-    from dabi_exp.objects import ALL_OBJECTS
-
     ps = eval_cfg.get("placement_seed")
     if ps is None:
         return int(eval_cfg.base_seed) + 1000 * int(seed) + int(trial)
-    o = 0 if object_name is None else list(ALL_OBJECTS).index(object_name)
-    return int(eval_cfg.base_seed) + 1_000_000 * int(ps) + 1000 * o + int(trial)
+    return int(eval_cfg.base_seed) + 1_000_000 * int(ps) + 1000 * object_number(object_name) + int(trial)
+
+
+def object_number(name: str | None) -> int:
+    """Table I's order for the sim's objects (stable whatever eval.objects lists); another task's
+    object gets a stable number from its name."""
+    import zlib
+
+    from dabi_exp.objects import ALL_OBJECTS
+
+    if name is None:
+        return 0
+    names = list(ALL_OBJECTS)
+    return names.index(name) if name in names else 100 + zlib.crc32(name.encode()) % 900
 
 
 @dataclass(frozen=True)
@@ -45,20 +55,32 @@ class EvalTrial:
     object_name: str
     trial: int
     seed: int
-    placement: dict  # object_xy, object_yaw, cabinet_xy (world m, rad), in_demo_range
+    placement: dict | None  # object_xy, object_yaw, cabinet_xy (world m, rad), in_demo_range
 
 
-def evaluation_set(source_cfg: DictConfig, eval_cfg: DictConfig, seed: int) -> list[EvalTrial]:
-    """Every (object, trial) of a run in order, with its seed and placement (computed without a
-    simulator, so batched evaluators and tests see the same set as the env)."""
+def evaluation_set(source_cfg: DictConfig, eval_cfg: DictConfig, seed: int,
+                   objects: list[str] | None = None) -> list[EvalTrial]:
+    """Every (object, trial) of a run in order (``objects``, default ``eval.objects`` of
+    Put-in-Drawer), with its
+    seed and, for a sim source, its placement (computed without a simulator, so lock-step
+    evaluators and tests see the same set as the env; None for a task env without placements)."""
     from dabi_exp.source.sim.placement import draw_placement, in_demo_range
 
     scale = float(eval_cfg.get("placement_range", 1.0))
+    scene = source_cfg.get("scene") if hasattr(source_cfg, "get") else None
+    sim = scene is not None and "object_jitter" in scene
+    if objects is None:
+        from dabi_exp.evaluation.evaluator import eval_objects
+        from dabi_exp.task import default_task
+
+        objects = eval_objects(eval_cfg, default_task())
     out = []
-    for name in eval_cfg.objects:
+    for name in objects:
         for trial in range(int(eval_cfg.trials)):
             s = trial_seed(eval_cfg, seed, trial, str(name))
-            pl = draw_placement(source_cfg.scene, s, scale)
-            out.append(EvalTrial(str(name), trial, s,
-                                 {**pl.as_meta(), "in_demo_range": in_demo_range(source_cfg.scene, pl)}))
+            placement = None
+            if sim:
+                pl = draw_placement(scene, s, scale)
+                placement = {**pl.as_meta(), "in_demo_range": in_demo_range(scene, pl)}
+            out.append(EvalTrial(str(name), trial, s, placement))
     return out

@@ -19,9 +19,8 @@ from omegaconf import DictConfig
 
 from dabi_exp.evaluation.placements import evaluation_set
 from dabi_exp.evaluation.rollout import run_trial
-from dabi_exp.objects import OBJECTS
 from dabi_exp.recording import Episode
-from dabi_exp.report.results import write_results
+from dabi_exp.results import write_results
 
 log = logging.getLogger(__name__)
 
@@ -52,12 +51,16 @@ def demo_for_trial(episodes: list[Episode], object_name: str, trial: int) -> Epi
 
 
 def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: DictConfig,
-                    out_dir: str | Path, method: str, seed: int) -> dict:
-    """Replay ``episodes`` on the evaluation set and write ``out_dir/results.json``."""
-    from dabi_exp.evaluation.evaluator import check_eval_cfg
+                    out_dir: str | Path, method: str, seed: int, task=None) -> dict:
+    """Replay ``episodes`` on the evaluation set (the sim's Put-in-Drawer) and write
+    ``out_dir/results.json``."""
+    from dabi_exp.evaluation.evaluator import check_eval_cfg, eval_objects, trial_record
     from dabi_exp.source.sim.env import PutInDrawerEnv
+    from dabi_exp.task import default_task
 
-    check_eval_cfg(eval_cfg)
+    task = task or default_task()
+    check_eval_cfg(eval_cfg, task)
+    objects = eval_objects(eval_cfg, task)
     if not episodes:
         raise ValueError("blind replay: no demos to replay")
     env = PutInDrawerEnv(source_cfg, placement_range=float(eval_cfg.get("placement_range", 1.0)),
@@ -66,20 +69,22 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
     max_steps = int(round(float(eval_cfg.max_seconds) * camera_hz))
     stall = eval_cfg.get("stall_seconds")
     stall_steps = int(round(float(stall) * camera_hz)) if stall else None
-    results = {"method": method, "seed": int(seed), "baseline": "blind replay of the training demos",
+    results = {"method": method, "seed": int(seed), **task.results_fields(),
+               "baseline": "blind replay of the training demos",
                "placement_seed": eval_cfg.get("placement_seed"), "objects": []}
     t0 = time.perf_counter()
-    plan = evaluation_set(source_cfg, eval_cfg, seed)
+    plan = evaluation_set(source_cfg, eval_cfg, seed, objects)
     try:
-        for name in eval_cfg.objects:
-            entry = {"object": name, "trained": OBJECTS[name].trained, "trials": []}
+        for name in objects:
+            obj = task.objects[name]
+            entry = {"object": name, "trained": obj.trained, "label": obj.label, "trials": []}
             for spec in (t for t in plan if t.object_name == name):
                 demo = demo_for_trial(episodes, name, spec.trial)
                 policy = ReplayPolicy(demo, env.ratio)
                 # A demo replayed to its end needs no stall limit shorter than the demo itself.
                 outcome = run_trial(env, policy, None, name, spec.seed, max_steps,
                                     None if stall_steps is None else max(stall_steps, len(policy.actions)))
-                entry["trials"].append({**outcome.as_json(), "trial": spec.trial, "placement": spec.placement,
+                entry["trials"].append({**trial_record(outcome, {"trial": spec.trial, "placement": spec.placement}),
                                         "replayed": policy.name,
                                         "replayed_object": str(demo.meta.get("object"))})
             results["objects"].append(entry)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pybullet as p
 
+from dabi_exp.atomic_io import atomic_write_text
 from dabi_exp.objects import OBJECTS
 
 from . import kinematics as K
@@ -57,7 +58,7 @@ def _joint(name, kind, parent, child, xyz, axis, lower, upper, effort, velocity)
 
 
 def arm_urdf() -> str:
-    """URDF text of the OpenMANIPULATOR-X-like arm (offsets, limits, masses of DESIGN.md §5)."""
+    """URDF text of the OpenMANIPULATOR-X-like arm (offsets, limits and masses from ROBOTIS's published OpenMANIPULATOR-X kinematics)."""
     m1, m2, m3, m4, m5 = K.LINK_MASSES
     white, grey, dark = (0.9, 0.9, 0.92, 1), (0.55, 0.55, 0.6, 1), (0.15, 0.15, 0.18, 1)
     j3 = K.JOINT3_ORIGIN
@@ -102,10 +103,7 @@ def arm_urdf_path() -> str:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"omx_{digest}.urdf"
     if not path.exists():
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
+        atomic_write_text(path, text)
     return str(path)
 
 

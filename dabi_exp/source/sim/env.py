@@ -7,13 +7,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dabi_exp.task import TaskEnv
+
 from .camera_timing import LiveCamera
 from .control import JointObserver, encoder, follower_ref
 from .placement import Placement, draw_placement, in_demo_range
 from .rig import SimRig
 from .scene import CAMERA_NAMES, channel_limits
 from .stages import empty_stages, update_stages
-from .teleop import home_channels
 
 
 @dataclass
@@ -24,7 +25,7 @@ class Observation:
     image_t: dict[str, float] | None = None  # name -> timestamp of the frame in ``images``
 
 
-class PutInDrawerEnv(SimRig):
+class PutInDrawerEnv(SimRig, TaskEnv):
     """``reset(object_name, seed)`` then ``step(leader_ref)`` once per camera period.
 
     Deterministic: the world is rebuilt on every reset, the placement (object, cabinet) and the
@@ -39,7 +40,13 @@ class PutInDrawerEnv(SimRig):
     """
 
     camera_names: tuple[str, ...] = CAMERA_NAMES
+    source_kinds = ("sim",)  # built from a sim source config (scene, rates, image size)
 
+    @property
+    def camera_hz(self) -> float:
+        return float(self.cfg.camera_hz)
+
+    # a TaskEnv: built with source_cfg= (and the evaluation's placement_range=) by the task
     def __init__(self, source_cfg, placement_range: float = 1.0, render: bool = True):
         super().__init__(source_cfg)
         if not float(placement_range) > 0:
@@ -85,10 +92,8 @@ class PutInDrawerEnv(SimRig):
         from dabi_exp.objects import check_object_names
 
         check_object_names([object_name], "PutInDrawerEnv.reset")
-        pl = draw_placement(self.cfg.scene, seed, self.placement_range)
-        th0 = home_channels()
+        pl, _ = self.place_object(object_name, seed, range_scale=self.placement_range)
         sc = self.scene
-        sc.build(object_name, pl.object_xy, pl.object_yaw, th0, pl.cabinet_xy)
         self.object_name, self.placement = object_name, pl
         self._cams = {c: LiveCamera(self.camera_timing, seed, ci, (lambda c=c: sc.render(c)))
                       for ci, c in enumerate(CAMERA_NAMES)} if self.render else {}
