@@ -162,18 +162,18 @@ def install_lightning_profiler() -> None:
 TRAINING = [False]
 
 
-def compose(overrides: list[str]):
+def compose(overrides: list[str], root: Path = ROOT):
     from hydra import compose as hydra_compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    conf = next(p for p in (ROOT / "dabi_exp" / "conf", ROOT / "conf") if (p / "config.yaml").is_file())
+    conf = next(p for p in (root / "dabi_exp" / "conf", root / "conf") if (p / "config.yaml").is_file())
     GlobalHydra.instance().clear()
     with initialize_config_dir(str(conf), version_base=None):
         return hydra_compose("config", overrides=overrides, return_hydra_config=True)
 
 
 def profile_here(overrides: list[str], steps: int, trials: int, objects: int, threads: int,
-                 cache: Path | None = None) -> dict:
+                 cache: Path | None = None, code_root: Path = ROOT) -> dict:
     """Profile one shortened job of THIS checkout's code; returns per-section CPU/wall seconds
     and the full job's sizes for the extrapolation."""
     import logging
@@ -189,7 +189,7 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
         logging.getLogger(name).setLevel(logging.ERROR)
     torch.set_num_threads(threads)
     os.environ["DABI_JOBS"] = "1"
-    cfg = compose(overrides + [f"threads={threads}"])
+    cfg = compose(overrides + [f"threads={threads}"], code_root)  # the profiled tree's own configs
     HydraConfig.instance().set_config(cfg)
     full_steps = int(cfg.trainer.max_steps)
     full_trials = len(cfg.eval.objects) * int(cfg.eval.trials)
@@ -358,8 +358,13 @@ def main() -> None:
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
+        import dabi_exp
+
+        if not Path(dabi_exp.__file__).resolve().is_relative_to(Path(args.child).resolve()):
+            sys.exit(f"profile child imports dabi_exp from {dabi_exp.__file__}, not from {args.child}")
         cache = Path(args.cache) if args.cache else None
-        print(json.dumps(profile_here(args.overrides, args.steps, args.trials, args.objects, args.threads, cache)))
+        print(json.dumps(profile_here(args.overrides, args.steps, args.trials, args.objects, args.threads, cache,
+                                      Path(args.child))))
         return
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"study profile: overrides {' '.join(args.overrides)}"
