@@ -5,7 +5,7 @@ import json
 from dabi_exp.evaluation.checkpoints import SELECTION_NOTES, protocol_fields
 from dabi_exp.policy.checkpoint_rule import Selected
 from dabi_exp.report import collect
-from dabi_exp.report.render import format_markdown
+from dabi_exp.report.render import format_latex, format_markdown
 
 STAGES = {"open": True, "pick": False, "move": False, "place": False, "close": False}
 
@@ -32,6 +32,7 @@ def test_best_val_on_copies_is_named_in_the_table_caption(tmp_path):
     md = format_markdown(collect([tmp_path]))
     assert f"Checkpoint selection (dabi, downsample): {SELECTION_NOTES['copies']}." in md or \
         f"Checkpoint selection (downsample, dabi): {SELECTION_NOTES['copies']}." in md
+    assert "near-copies of the training data" in format_latex(collect([tmp_path]))
     clean = tmp_path / "clean"
     clean.mkdir()
     write_run(clean, "dabi", 0, last)

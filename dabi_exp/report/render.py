@@ -285,7 +285,7 @@ def format_latex(collection: Collection) -> str:
         r"\begin{table*}[t]",
         r"  \centering",
         r"  \caption{Put-in-Drawer: success rate per stage [\%], ours (paper). "
-        + tex_escape(_caption_lines(col)[0].replace("Cells: ours (paper). ", ""))
+        + tex_escape(" ".join(_caption_lines(col)).replace("Cells: ours (paper). ", ""))
         + "}",
         r"  \label{tab:table2_reproduction}",
         r"  \begin{tabular}{l|l|l|" + "c" * len(COLUMNS) + "|r}",
