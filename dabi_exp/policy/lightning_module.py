@@ -43,6 +43,7 @@ class BiActLightningModule(pl.LightningModule):
         if stats is not None:
             self.normalizer.set_stats(stats)
         self.model = BiActModel(cfg, load_backbone_weights=load_backbone_weights)
+        self.optimizer_options: dict[str, Any] = {}  # e.g. {"fused": True} (trainer.fused_optimizer)
         # (Schedule, total optimizer steps) set by train_policy; None = constant learning rates
         self.lr_schedule = None
 
@@ -81,7 +82,8 @@ class BiActLightningModule(pl.LightningModule):
             {"params": [p for p in params if id(p) in backbone_ids], "lr": self.cfg.backbone.lr},
         ]
         groups = [g for g in groups if g["params"]]
-        optimizer = torch.optim.AdamW(groups, lr=self.cfg.lr, weight_decay=self.cfg.weight_decay)
+        optimizer = torch.optim.AdamW(groups, lr=self.cfg.lr, weight_decay=self.cfg.weight_decay,
+                                      **self.optimizer_options)
         return attach_schedule(optimizer, *self.lr_schedule) if self.lr_schedule else optimizer
 
     # -- inference helper -------------------------------------------------------------------
