@@ -61,6 +61,10 @@ def test_noise_is_r_copies_of_downsample_with_noisy_states(synthetic_root):
     np.testing.assert_array_equal(again[17]["state"].numpy(), ds[17]["state"].numpy())
     other_seed = AugmentedDataset(episodes, Noise(seed=8), chunk_size=4)
     assert not np.array_equal(other_seed[len(ds) - 1]["state"].numpy(), ds[len(ds) - 1]["state"].numpy())
+    # the vectorised batch gather (the DataLoader's path) applies the same noise as per item
+    idx = [0, 5, 17, len(ds) - 1, 400]
+    gathered = ds.batch(idx)["state"].numpy()
+    np.testing.assert_array_equal(gathered, np.stack([ds[i]["state"].numpy() for i in idx]))
     with pytest.raises(AugmentConfigError, match="augment.scale"):
         Noise(scale=-1)
 

@@ -145,6 +145,9 @@ class AugmentedDataset(Dataset):
             chunk[pad] = 0.0
             actions[sel], is_pad[sel] = chunk, pad
             state[sel] = ep.follower[plans[copy, frame]]
+            if self.state_noise is not None:  # the augmenter's state hook, as in __getitem__
+                for j, c, i in zip(sel, copy, frame):
+                    state[j] = self.state_noise(state[j].copy(), int(e), int(c), int(i))
             for c, name in enumerate(self.camera_names):
                 images[sel, c] = ep.cameras[name].frames[self.camera_frame[e][name][frame]].transpose(0, 3, 1, 2)
         return {"images": torch.from_numpy(images), "state": torch.from_numpy(state),
