@@ -1,4 +1,4 @@
-# Rollouts of the trained policy in the PyBullet Put-in-Drawer sim (Table II protocol).
+# Rollouts of the trained policy in the task's env (Put-in-Drawer: the PyBullet sim, Table II protocol).
 enabled: true
 # The checkpoint evaluated into eval/results.json, fixed before training: last | best_val | a step
 # count N. best_val selects on validation loss (with data.split=copies: near-copies of training data).
@@ -6,8 +6,13 @@ checkpoint: last
 # More optimizer-step counts to keep and evaluate from the same run (a budget curve for the cost of
 # one training run), each into eval/step_<N>/results.json; [] for none.
 curve_steps: []
-# Objects to evaluate, in table order (default: the 8 objects of Table I, trained and untrained).
-objects: [foam_ball, red_bouncy, pink_bouncy, black_bouncy, table_tennis, bottle_cap, eye_cream, glue_jar]
+# The source config the task's env is built from: null = the run's own source (a sim-trained
+# policy is rolled out in the sim it was trained in); a packaged source choice (`sim`) or a path
+# to a source YAML to roll out a policy trained on another source (e.g. source=real).
+env_source: null
+# Objects to evaluate, in table order; null = every object of the task (Put-in-Drawer: the 8 of
+# Table I, trained and untrained).
+objects: null
 # Trials per object (the paper evaluated each object 5 times).
 trials: 5
 # end a trial whose stages have not advanced for this many seconds; null = only the time limit
