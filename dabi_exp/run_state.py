@@ -42,12 +42,13 @@ def _ignored(key: str, ignore: tuple[str, ...]) -> bool:
     return any(key == i or key.startswith(i + ".") for i in ignore)
 
 
-def config_differences(old: dict, new: dict, ignore: tuple[str, ...] = ()) -> list[str]:
-    """``key: old -> new`` for every dotted key whose value differs (or exists on one side only)."""
+def config_differences(old: dict, new: dict, ignore: tuple[str, ...] = (), only_shared: bool = False) -> list[str]:
+    """``key: old -> new`` for every dotted key whose value differs (or exists on one side only;
+    with ``only_shared``, keys on one side only are left out)."""
     a, b = _flatten(old), _flatten(new)
     missing = object()
     out = []
-    for key in sorted(set(a) | set(b)):
+    for key in sorted(set(a) & set(b) if only_shared else set(a) | set(b)):
         if _ignored(key, ignore):
             continue
         va, vb = a.get(key, missing), b.get(key, missing)
@@ -85,12 +86,19 @@ def plan_run(cfg: DictConfig, run_dir: str | Path) -> str:
     if not isinstance(old, dict):
         raise ValueError(f"{saved}: not a config mapping; use a new run dir or resume=false")
     new = OmegaConf.to_container(cfg, resolve=True)
-    differ = config_differences(old, new, RUNTIME_KEYS + RESUMABLE_KEYS)
+    # keys one side lacks come from a code update (a new option with its default, a removed one):
+    # not a different experiment, but said
+    one_sided = sorted(set(config_differences(old, new, RUNTIME_KEYS)) -
+                       set(config_differences(old, new, RUNTIME_KEYS, only_shared=True)))
+    if one_sided:
+        log.warning("%s: key(s) on one side only (the code changed since it ran), taken as now: %s",
+                    saved, "; ".join(one_sided))
+    differ = config_differences(old, new, RUNTIME_KEYS + RESUMABLE_KEYS, only_shared=True)
     if differ:
         raise ValueError(
             f"{run_dir} holds another experiment: {len(differ)} key(s) differ from its {CONFIG_NAME}: "
             + "; ".join(differ) + ". Use another run dir (hydra.run.dir / hydra.sweep.dir), or resume=false "
             "to train from scratch over it")
-    if (run_dir / RESULTS_RELPATH).is_file() and not config_differences(old, new, RUNTIME_KEYS):
+    if (run_dir / RESULTS_RELPATH).is_file() and not config_differences(old, new, RUNTIME_KEYS, only_shared=True):
         return SKIP
     return RESUME

@@ -64,6 +64,20 @@ def test_bad_resume_value_names_the_key(tmp_path):
         plan_run(_job(["resume=maybe"]), tmp_path)
 
 
+def test_keys_added_by_a_code_update_are_said_not_refused(tmp_path, caplog):
+    import logging
+
+    import yaml
+
+    write_resolved_config(_job(), tmp_path)
+    saved = yaml.safe_load((tmp_path / "config_resolved.yaml").read_text())
+    del saved["data"]["split_seed"]  # as if the run predates that option
+    (tmp_path / "config_resolved.yaml").write_text(yaml.safe_dump(saved))
+    with caplog.at_level(logging.WARNING):
+        assert plan_run(_job(), tmp_path) == RESUME
+    assert "data.split_seed: (absent) -> 1234" in caplog.text
+
+
 def test_differences_name_added_and_removed_keys():
     assert config_differences({"a": {"b": 1}}, {"a": {"b": 1, "c": 2}}) == ["a.c: (absent) -> 2"]
     assert config_differences({"a": 1, "x": 1}, {"a": 1}, ignore=("x",)) == []
