@@ -22,7 +22,8 @@ log = logging.getLogger(__name__)
 CONFIG_NAME = "config_resolved.yaml"
 # Keys that say how a job runs, not what it computes (never compared).
 RUNTIME_KEYS = ("resume", "threads", "cache_dir", "data.num_workers", "trainer.enable_progress_bar",
-                "trainer.progress_refresh_rate", "logger")
+                "trainer.progress_refresh_rate", "logger",
+                "training_run")  # what training did (written after it), not what was asked
 # Keys a resumed run may change: train longer, evaluate differently (compared for skipping only).
 RESUMABLE_KEYS = ("trainer.max_steps", "eval")
 

@@ -63,7 +63,7 @@ def test_a_killed_job_fails_alone_tables_are_written_and_a_rerun_skips_the_finis
 def test_a_job_exception_lands_in_its_own_log(tmp_path, cache_dir):
     sweep = tmp_path / "sweep"
     proc = run_sweep(sweep, cache_dir, "augment=dabi,forward", "eval.objects=[foam_ball]",
-                     "+augment.copies=0", check=False)
+                     "window.copies=0", check=False)
     assert proc.returncode != 0
     for job in sweep.iterdir():
         if job.is_dir() and not job.name.startswith("."):
