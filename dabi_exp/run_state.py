@@ -22,10 +22,11 @@ log = logging.getLogger(__name__)
 CONFIG_NAME = "config_resolved.yaml"
 # Keys that say how a job runs, not what it computes (never compared).
 RUNTIME_KEYS = ("resume", "threads", "cache_dir", "data.num_workers", "trainer.enable_progress_bar",
-                "trainer.progress_refresh_rate", "logger",
-                "training_run")  # what training did (written after it), not what was asked
+                "trainer.progress_refresh_rate", "logger")
 # Keys a resumed run may change: train longer, evaluate differently (compared for skipping only).
-RESUMABLE_KEYS = ("trainer.max_steps", "eval")
+RESUMABLE_KEYS = ("trainer.max_steps", "trainer.epochs", "eval")
+# What the run recorded after training (pipeline.record_training_run), not configuration.
+RECORD_KEYS = ("training_run",)
 
 FRESH, RESUME, SKIP = "fresh", "resume", "skip"
 
@@ -89,17 +90,18 @@ def plan_run(cfg: DictConfig, run_dir: str | Path) -> str:
     new = OmegaConf.to_container(cfg, resolve=True)
     # keys one side lacks come from a code update (a new option with its default, a removed one):
     # not a different experiment, but said
-    one_sided = sorted(set(config_differences(old, new, RUNTIME_KEYS)) -
-                       set(config_differences(old, new, RUNTIME_KEYS, only_shared=True)))
+    one_sided = sorted(set(config_differences(old, new, RUNTIME_KEYS + RECORD_KEYS)) -
+                       set(config_differences(old, new, RUNTIME_KEYS + RECORD_KEYS, only_shared=True)))
     if one_sided:
         log.warning("%s: key(s) on one side only (the code changed since it ran), taken as now: %s",
                     saved, "; ".join(one_sided))
-    differ = config_differences(old, new, RUNTIME_KEYS + RESUMABLE_KEYS, only_shared=True)
+    differ = config_differences(old, new, RUNTIME_KEYS + RESUMABLE_KEYS + RECORD_KEYS, only_shared=True)
     if differ:
         raise ValueError(
             f"{run_dir} holds another experiment: {len(differ)} key(s) differ from its {CONFIG_NAME}: "
             + "; ".join(differ) + ". Use another run dir (hydra.run.dir / hydra.sweep.dir), or resume=false "
             "to train from scratch over it")
-    if (run_dir / RESULTS_RELPATH).is_file() and not config_differences(old, new, RUNTIME_KEYS, only_shared=True):
+    same = not config_differences(old, new, RUNTIME_KEYS + RECORD_KEYS, only_shared=True)
+    if same and (run_dir / RESULTS_RELPATH).is_file():
         return SKIP
     return RESUME
