@@ -66,14 +66,11 @@ def test_noise_is_r_copies_of_downsample_with_noisy_states(synthetic_root):
 
 
 def test_noise_yaml_composes_like_a_user_augmenter():
-    from pathlib import Path
-
     from hydra.utils import instantiate
-    from omegaconf import OmegaConf
 
-    root = Path(__file__).resolve().parents[1]
-    cfg = OmegaConf.create({"seed": 3, "window": OmegaConf.load(root / "conf/window/default.yaml"),
-                            "augment": OmegaConf.load(root / "conf/augment/noise.yaml")})
+    from dabi_exp.conf import compose_config
+
+    cfg = compose_config(overrides=["augment=noise", "seed=3"])  # extends augment/_windowed.yaml
     aug = instantiate(cfg.augment)
     assert isinstance(aug, Noise) and aug.seed == 3 and aug.scale == 1.0
 

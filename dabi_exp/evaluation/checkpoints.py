@@ -23,7 +23,7 @@ from omegaconf import DictConfig
 
 from dabi_exp.policy.checkpoint_rule import Selected
 from dabi_exp.policy.protocol import TrainingProtocol, read_training_record
-from dabi_exp.report.results import write_results
+from dabi_exp.results import write_results
 
 log = logging.getLogger(__name__)
 
@@ -52,20 +52,22 @@ def protocol_fields(record: dict, selected: Selected, curve: bool, split: str = 
     return fields
 
 
-def evaluate_run(cfg: DictConfig, run_dir: str | Path) -> dict:
+def evaluate_run(cfg: DictConfig, run_dir: str | Path, task=None) -> dict:
     """Roll out the primary and the curve checkpoints of ``run_dir``; returns the primary results."""
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
+    from dabi_exp.task import Task, env_source_cfg
 
     run_dir = Path(run_dir)
     eval_dir = run_dir / "eval"
     record = read_training_record(run_dir)
     primary, curve = TrainingProtocol.from_cfg(cfg).select(record)
+    task = task or Task.from_cfg(cfg.task)
     split = str(cfg.data.get("split", "episodes"))
 
     def run(selected: Selected, out_dir: Path, is_curve: bool) -> dict:
         log.info("Evaluating %s checkpoint at step %d: %s", selected.rule, selected.step, selected.path)
-        results = evaluate_checkpoint(selected.path, cfg.source, cfg.eval, out_dir,
-                                      method=str(cfg.method), seed=int(cfg.seed))
+        results = evaluate_checkpoint(selected.path, env_source_cfg(cfg.source, cfg.eval), cfg.eval, out_dir,
+                                      method=str(cfg.method), seed=int(cfg.seed), task=task)
         results.update(protocol_fields(record, selected, is_curve, split))
         write_results(results, out_dir / "results.json")
         return results

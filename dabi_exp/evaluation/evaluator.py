@@ -18,14 +18,20 @@ from tqdm import tqdm
 from dabi_exp.evaluation.preflight import preflight
 from dabi_exp.evaluation.rollout import run_trial
 from dabi_exp.evaluation.video import RolloutVideo
-from dabi_exp.objects import OBJECTS, check_object_names
-from dabi_exp.report.results import write_results
+from dabi_exp.results import write_results
+from dabi_exp.task import Task, default_task
 
 log = logging.getLogger(__name__)
 
 
-def check_eval_cfg(eval_cfg: DictConfig) -> None:
-    check_object_names(eval_cfg.objects, "eval.objects")
+def eval_objects(eval_cfg: DictConfig, task: Task) -> list[str]:
+    """``eval.objects`` checked against the task; null = every object of the task, in its order."""
+    objects = eval_cfg.get("objects")
+    return task.object_names if objects is None else task.check_objects(objects, "eval.objects")
+
+
+def check_eval_cfg(eval_cfg: DictConfig, task: Task | None = None) -> None:
+    eval_objects(eval_cfg, task or default_task())
     if int(eval_cfg.trials) < 1:
         raise ValueError(f"eval.trials must be >= 1, got {eval_cfg.trials}")
     if float(eval_cfg.max_seconds) <= 0:
@@ -40,13 +46,16 @@ def trial_seed(eval_cfg: DictConfig, seed: int, trial: int) -> int:
 
 
 def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig,
-                        out_dir: str | Path, method: str, seed: int) -> dict:
-    """Run every rollout and write ``out_dir/results.json``; returns the results dict."""
+                        out_dir: str | Path, method: str, seed: int, task: Task | None = None) -> dict:
+    """Run every rollout in the task's env (default: Put-in-Drawer) built with ``source_cfg`` and
+    write ``out_dir/results.json``; returns the results dict."""
     from dabi_exp.policy.inference import load_policy
 
-    check_eval_cfg(eval_cfg)
+    task = task or default_task()
+    check_eval_cfg(eval_cfg, task)
     policy = load_policy(checkpoint, device=str(eval_cfg.get("device", "cpu")))
-    return evaluate_policy(policy, source_cfg, eval_cfg, out_dir, method, seed, checkpoint=str(checkpoint))
+    return evaluate_policy(policy, source_cfg, eval_cfg, out_dir, method, seed, checkpoint=str(checkpoint),
+                           task=task)
 
 
 def eval_envs(eval_cfg: DictConfig) -> int:
@@ -56,26 +65,30 @@ def eval_envs(eval_cfg: DictConfig) -> int:
 
 
 def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_dir: str | Path,
-                    method: str, seed: int, checkpoint: str = "the policy") -> dict:
+                    method: str, seed: int, checkpoint: str = "the policy", task: Task | None = None) -> dict:
     """:func:`evaluate_checkpoint` for a loaded policy (``policy(images, state)`` and, for
     ``eval.envs`` > 1, ``policy.predict_batch(images, states)``)."""
     from dabi_exp.evaluation.lockstep import run_lockstep
     from dabi_exp.policy.inference import TemporalEnsembler
-    from dabi_exp.source.sim.env import PutInDrawerEnv
+    from dabi_exp.provenance import provenance
 
-    check_eval_cfg(eval_cfg)
+    task = task or default_task()
+    check_eval_cfg(eval_cfg, task)
     out_dir = Path(out_dir)
     n_envs = eval_envs(eval_cfg)
-    env = PutInDrawerEnv(source_cfg)
+    env = task.make_env(source_cfg)
     envs = [env]
-    camera_hz = float(source_cfg.camera_hz)
+    camera_hz = float(env.camera_hz)  # one step() per camera frame
     max_steps = int(round(float(eval_cfg.max_seconds) * camera_hz))
     stall = eval_cfg.get("stall_seconds")
     stall_steps = int(round(float(stall) * camera_hz)) if stall else None
     video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
-    objects = list(eval_cfg.objects)
+    objects = eval_objects(eval_cfg, task)
     trials = int(eval_cfg.trials)
-    results = {"method": method, "seed": int(seed), "checkpoint": str(checkpoint), "objects": []}
+    results = {"method": method, "seed": int(seed), **task.results_fields(), "checkpoint": str(checkpoint),
+               "objects": [],
+               # evaluation's code/torch/threads, and training's as stored in the checkpoint
+               "provenance": {**provenance(), "training": getattr(policy, "provenance", None)}}
     latencies: list[float] = []
     t0 = time.perf_counter()
     errored = 0
@@ -95,7 +108,7 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
         specs = [{"object": name, "trial": trial, "seed": trial_seed(eval_cfg, seed, trial)}
                  for name in objects for trial in range(trials)]
         if n_envs > 1:
-            envs += [PutInDrawerEnv(source_cfg) for _ in range(min(n_envs, len(specs)) - 1)]
+            envs += [task.make_env(source_cfg) for _ in range(min(n_envs, len(specs)) - 1)]
             for spec in specs:
                 spec["frame_sink"] = video_of(spec["object"], spec["trial"])
 
@@ -106,20 +119,22 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
                 bar.set_postfix(object=specs[index]["object"], reached=_reached(outcome.stages), refresh=False)
                 bar.update()
 
-            outcomes = run_lockstep(envs, policy, specs, make_ensembler, max_steps, stall_steps, on_done=done)
+            outcomes = run_lockstep(envs, policy, specs, make_ensembler, max_steps, stall_steps, on_done=done,
+                                    stage_order=task.stages)
         else:
             outcomes = []
             for spec in specs:
                 video = video_of(spec["object"], spec["trial"])
                 outcome = run_trial(env, policy, make_ensembler(), spec["object"], spec["seed"],
-                                    max_steps, stall_steps, frame_sink=video)
+                                    max_steps, stall_steps, frame_sink=video, stage_order=task.stages)
                 if video is not None:
                     video.close()
                 outcomes.append(outcome)
                 bar.set_postfix(object=spec["object"], reached=_reached(outcome.stages), refresh=False)
                 bar.update()
         for o, name in enumerate(objects):  # specs are object-major: this object's trials in order
-            entry = {"object": name, "trained": OBJECTS[name].trained, "trials": []}
+            spec = task.objects[name]
+            entry = {"object": name, "trained": spec.trained, "label": spec.label, "trials": []}
             for outcome in outcomes[o * trials:(o + 1) * trials]:
                 latencies.extend(outcome.inference_ms)
                 errored += outcome.error is not None

@@ -17,8 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dabi_exp.objects import STAGES
-from dabi_exp.report.results import make_cumulative
+from dabi_exp.results import STAGES, make_cumulative
 
 log = logging.getLogger(__name__)
 
@@ -60,14 +59,15 @@ class TrialRun:
     ``ensembler`` None queries the chunk's first action only."""
 
     def __init__(self, env, ensembler, object_name: str, seed: int, max_steps: int,
-                 stall_steps: int | None = None, frame_sink=None) -> None:
+                 stall_steps: int | None = None, frame_sink=None, stage_order=STAGES) -> None:
         self.env, self.ensembler, self.object_name, self.seed = env, ensembler, object_name, int(seed)
+        self.stage_order = tuple(stage_order)  # the task's stages; the trial ends at the last
         self.max_steps, self.stall_steps, self.frame_sink = int(max_steps), stall_steps, frame_sink
         self.done = False
 
     def start(self) -> None:
         self.t_start = time.perf_counter()
-        self.stages = {s: False for s in STAGES}
+        self.stages = {s: False for s in self.stage_order}
         self.inference_ms: list[float] = []
         self.steps, self.reason, self.sim_t, self.error = 0, "time limit", 0.0, None
         self.lower, self.upper = (np.asarray(a, dtype=np.float64) for a in self.env.joint_limits)
@@ -108,11 +108,11 @@ class TrialRun:
             self._end(f"error: {self.error}")
             return
         self.sim_t = float(self.obs.t)
-        new = make_cumulative(flags)
+        new = make_cumulative(flags, self.stage_order)
         if sum(new.values()) > sum(self.stages.values()):
             self.last_progress = steps
         self.stages = new
-        if self.stages[STAGES[-1]]:
+        if self.stages[self.stage_order[-1]]:
             self._end("completed")
         elif self.stall_steps and steps - self.last_progress >= self.stall_steps:
             self._end(f"no stage progress for {self.stall_steps} steps")
@@ -123,15 +123,15 @@ class TrialRun:
         self.reason, self.done = reason, True
 
     def outcome(self) -> TrialOutcome:
-        return TrialOutcome(seed=self.seed, stages=make_cumulative(self.stages), reason=self.reason,
+        return TrialOutcome(seed=self.seed, stages=make_cumulative(self.stages, self.stage_order), reason=self.reason,
                             steps=self.steps, sim_seconds=self.sim_t, inference_ms=self.inference_ms,
                             wall_seconds=time.perf_counter() - self.t_start, error=self.error)
 
 
 def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: int,
-              stall_steps: int | None = None, frame_sink=None) -> TrialOutcome:
+              stall_steps: int | None = None, frame_sink=None, stage_order=STAGES) -> TrialOutcome:
     """Roll out one trial; ``ensembler`` None queries the chunk's first action only."""
-    run = TrialRun(env, ensembler, object_name, seed, max_steps, stall_steps, frame_sink)
+    run = TrialRun(env, ensembler, object_name, seed, max_steps, stall_steps, frame_sink, stage_order)
     run.start()
     while not run.done:
         images, state = run.query(policy.camera_names)

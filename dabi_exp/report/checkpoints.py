@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from dabi_exp.report.results import RESULTS_RELPATH, load_results
 from dabi_exp.report.seeds import MethodSeeds, SeedCount, format_pct, full_task_counts, method_seeds
+from dabi_exp.results import RESULTS_RELPATH, load_results
 
 if TYPE_CHECKING:  # aggregate imports this module
     from dabi_exp.report.aggregate import Run

@@ -1,6 +1,8 @@
 # Top-level config of every dabi-exp app. One concern per group; experiments in conf/experiment/.
 defaults:
   - source: sim
+  # what is evaluated and where: objects, stages, the rollout env (conf/task/<name>.yaml)
+  - task: put_in_drawer
   - augment: dabi
   - window: default
   - model: bi_act_small
@@ -34,7 +36,8 @@ resume: auto
 
 data:
   chunk_size: ${model.chunk_size}
-  batch_size: ${model.batch_size}
+  # Samples per optimiser step (per device under DDP): a data setting, whatever the policy.
+  batch_size: 8
   # Units held out for validation; 0 trains on every demo.
   val_fraction: 0.2
   split_seed: 1234
