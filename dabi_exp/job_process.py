@@ -22,7 +22,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from dabi_exp.report.aggregate import JOB_ERROR_NAME
+from dabi_exp.report.discovery import JOB_ERROR_NAME
 
 log = logging.getLogger(__name__)
 

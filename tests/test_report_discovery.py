@@ -41,3 +41,15 @@ def test_expected_jobs_unknown_for_other_sweepers_and_intervals(tmp_path):
         "hydra:\n  sweeper:\n    _target_: hydra_plugins.optuna.OptunaSweeper\n")
     assert _expected_jobs(tmp_path / "b") is None
     assert _expected_jobs(tmp_path / "missing") is None
+
+
+def test_a_failed_jobs_error_file_is_named_in_the_problems(tmp_path):
+    from dabi_exp.job_process import JOB_ERROR_NAME  # the job process writes where discovery reads
+    from dabi_exp.report.aggregate import collect
+
+    job = tmp_path / "sweep" / "dabi_s0_0"
+    (job / ".hydra").mkdir(parents=True)
+    (job / ".hydra" / "overrides.yaml").write_text("- augment=dabi\n")
+    (job / JOB_ERROR_NAME).write_text("ValueError: model.chunk_size must be an integer >= 1, got 0\n")
+    (problem,) = collect([tmp_path / "sweep"]).problems
+    assert "the job failed: ValueError: model.chunk_size must be an integer >= 1" in problem
