@@ -47,6 +47,16 @@ def test_smoke_sweep_produces_table2_from_real_rollouts(tmp_path, cache_dir):
                              "total", "trials"]
     assert {r["method"] for r in rows} == {"downsample", "forward", "dabi"}
     assert {r["object"] for r in rows} == {"foam_ball", "bottle_cap"}
+    # the seed-level statistics and the per-seed plot beside table2.*
+    summary = read_csv(sweep / "summary.csv")
+    assert list(summary[0]) == ["method", "seeds", "trials", "total", "ci_low", "ci_high"]
+    assert [(r["method"], r["seeds"], r["trials"]) for r in summary] == [
+        ("downsample", "1", "2"), ("forward", "1", "2"), ("dabi", "1", "2")]
+    comparisons = read_csv(sweep / "comparisons.csv")
+    assert [(r["method_a"], r["method_b"], r["seeds"], r["p_value"]) for r in comparisons] == [
+        ("downsample", "forward", "1", "1"), ("downsample", "dabi", "1", "1"),
+        ("forward", "dabi", "1", "1")]  # one seed: no test can say anything
+    assert (sweep / "seeds.png").read_bytes()[:4] == b"\x89PNG"
     jobs = sorted(p for p in sweep.iterdir() if (p / "eval" / "results.json").is_file())
     assert len(jobs) == 3
     for job in jobs:
