@@ -8,7 +8,11 @@ time-shifted near-copies of training ones, and a best-val checkpoint selects on 
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
+
+log = logging.getLogger(__name__)
 
 SPLITS = ("episodes", "copies")
 
@@ -23,7 +27,12 @@ def split_units(n: int, val_fraction: float, seed: int) -> tuple[list[int], list
     """Hold out ``round(n * val_fraction)`` of ``n`` units (at least 1 when asked, never all)."""
     if not 0 <= val_fraction < 1:
         raise ValueError(f"data.val_fraction must be in [0, 1), got {val_fraction}")
-    if val_fraction == 0 or n < 2:
+    if val_fraction == 0:
+        return list(range(n)), []
+    if n < 2:  # never silently: the user asked for a validation set
+        log.warning("data.val_fraction=%g but there are %d episode(s) (or copies, with data.split=copies) "
+                    "to split: too few to hold one out, so there is no validation set (best-* "
+                    "checkpoints and val/loss are skipped)", val_fraction, n)
         return list(range(n)), []
     n_val = min(max(1, round(n * val_fraction)), n - 1)
     order = np.random.default_rng(seed).permutation(n)  # its own seed: the split never moves with `seed`
