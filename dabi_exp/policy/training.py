@@ -19,6 +19,7 @@ from .config import BiActConfig
 from .lightning_module import BiActLightningModule
 from .loggers import build_loggers
 from .metrics_logger import MetricsCSVLogger
+from .speed import SPEED_KEYS, apply_speed_options, pop_speed_options
 from .protocol import TrainingProtocol, write_training_record
 
 log = logging.getLogger(__name__)
@@ -28,7 +29,7 @@ _RESERVED = ("callbacks", "logger", "default_root_dir", "enable_checkpointing")
 
 
 # Keys of the trainer group that train_policy consumes itself (never passed to the Trainer).
-OWN_KEYS = ("_target_", "progress_refresh_rate")
+OWN_KEYS = ("_target_", "progress_refresh_rate", *SPEED_KEYS)
 DEFAULT_TRAINER = "lightning.pytorch.Trainer"
 
 
@@ -71,6 +72,7 @@ def _check_trainer_values(tc: dict, cls: type) -> None:
 
 def validate_trainer_cfg(trainer_cfg: DictConfig | dict) -> dict[str, Any]:
     tc = OmegaConf.to_container(trainer_cfg, resolve=True) if isinstance(trainer_cfg, DictConfig) else dict(trainer_cfg)
+    pop_speed_options(dict(tc))  # ValueError naming trainer.<key>
     for key in _RESERVED:
         if key in tc:
             raise ValueError(f"trainer.{key} is set by train_policy; remove it from the trainer config")
@@ -120,7 +122,9 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     stats = _stats_of(datamodule)
     camera_names = list(datamodule.camera_names)
     image_shape = tuple(datamodule.image_shape)
+    speed = pop_speed_options(trainer_kwargs)
     module = BiActLightningModule(model_cfg.to_dict(), camera_names, image_shape, stats=stats)
+    apply_speed_options(module, speed)
     has_val = getattr(datamodule, "val_dataset", None) is not None and len(datamodule.val_dataset) > 0
 
     ckpt_dir = run_dir / "checkpoints"
