@@ -23,7 +23,8 @@ from dabi_exp.evaluation.rollout import TrialOutcome, TrialRun
 
 def run_lockstep(envs: Sequence, policy, trials: Sequence[dict], make_ensembler: Callable[[], object],
                  max_steps: int, stall_steps: int | None = None,
-                 on_done: Callable[[int, TrialOutcome], None] | None = None) -> list[TrialOutcome]:
+                 on_done: Callable[[int, TrialOutcome], None] | None = None,
+                 stage_order: Sequence[str] | None = None) -> list[TrialOutcome]:
     """Run ``trials`` (dicts with ``object``, ``seed`` and optional ``frame_sink``) on ``envs``,
     each env taking the next waiting trial when its current one ends; returns the outcomes in the
     order of ``trials``. ``policy.predict_batch(images [B, n, 3, H, W], states [B, 15])`` answers
@@ -46,7 +47,7 @@ def run_lockstep(envs: Sequence, policy, trials: Sequence[dict], make_ensembler:
             while slots[slot] is None and waiting:
                 index, spec = waiting.popleft()
                 run = TrialRun(env, make_ensembler(), spec["object"], spec["seed"], max_steps, stall_steps,
-                               frame_sink=spec.get("frame_sink"))
+                               frame_sink=spec.get("frame_sink"), **({"stage_order": stage_order} if stage_order else {}))
                 run.start()
                 slots[slot] = (index, run)
                 if run.done:  # max_steps < 1
