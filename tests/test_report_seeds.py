@@ -121,3 +121,15 @@ def test_reproducible_numbers_independent_of_other_methods(tmp_path):
     other = [run(tmp_path, "forward", s, 2) for s in range(4)]
     together = collect(dirs + other).statistics.methods["dabi"]
     assert (alone.ci_low, alone.ci_high) == (together.ci_low, together.ci_high)
+
+
+def test_full_task_is_the_last_stage_of_the_results_task(tmp_path):
+    def toy(seed, reached):  # a user task with stages [reach, hold]
+        return {"method": "dabi", "seed": seed, "task": "reach", "stages": ["reach", "hold"],
+                "objects": [{"object": "target", "trained": True, "trials": [
+                    {"seed": k, "stages": {"reach": r >= 1, "hold": r >= 2}}
+                    for k, r in enumerate(reached)]}]}
+    dirs = [make_job(tmp_path, f"s{s}", [], toy(s, r)) for s, r in enumerate([[2, 1], [1, 1]])]
+    ms = collect(dirs).statistics.methods["dabi"]
+    assert [(c.seed, c.successes, c.trials) for c in ms.counts] == [(0, 1, 2), (1, 0, 2)]
+    assert ms.total == 25

@@ -9,8 +9,8 @@
   two-sided paired sign-flip test over those seeds (sampled beyond 20 seeds), p_holm Holm-adjusted
   over every pair in the file. Empty cells where a number is undefined (no common seed).
 
-A seed's full-task success is its close-stage successes over all its trials (all objects pooled
-within the seed). Two results with the same method and seed are pooled into that one seed.
+A seed's full-task success is its successes at the task's last stage (stages are cumulative;
+Put-in-Drawer's is close) over all its trials (all objects pooled within the seed). Two results with the same method and seed are pooled into that one seed.
 """
 
 from __future__ import annotations
@@ -22,12 +22,12 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from dabi_exp.report import statistics as st
+from dabi_exp.results import result_stages
 
 SUMMARY_COLUMNS: tuple[str, ...] = ("method", "seeds", "trials", "total", "ci_low", "ci_high")
 COMPARISON_COLUMNS: tuple[str, ...] = (
     "method_a", "method_b", "seeds", "diff", "ci_low", "ci_high", "p_value", "p_holm",
 )
-FULL_TASK_STAGE = "close"  # stages are cumulative: close = the whole task
 
 
 @dataclass(frozen=True)
@@ -84,9 +84,7 @@ class SeedStatistics:
 
 def full_task_counts(results: dict) -> tuple[int, int]:
     """(full-task successes, trials) over every object of one results.json."""
-    from dabi_exp.results import result_stages
-
-    last = result_stages(results)[-1]  # FULL_TASK_STAGE for Put-in-Drawer; a task names its own
+    last = result_stages(results)[-1]  # stages are cumulative: the last one is the whole task
     k = n = 0
     for entry in results["objects"]:
         for trial in entry["trials"]:
