@@ -22,15 +22,19 @@ from dabi_exp.convert.ros2 import ConvertError
 __all__ = ["ConvertError", "convert", "staged_directory"]
 
 
-def _fsync_tree(root: Path) -> None:
-    """Flush every file under ``root`` to disk before the rename publishes it."""
-    for dirpath, _dirs, files in os.walk(root):
-        for name in files:
-            fd = os.open(os.path.join(dirpath, name), os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
+def _flush_to_disk(root: Path) -> None:
+    """Flush what was written under ``root`` before the rename publishes it: one ``sync`` for the
+    whole tree (an fsync per file took 100 s for the 20k frames of a 50-episode dataset here)."""
+    if hasattr(os, "sync"):
+        os.sync()
+    else:  # no sync(2): fall back to one fsync per file
+        for dirpath, _dirs, files in os.walk(root):
+            for name in files:
+                fd = os.open(os.path.join(dirpath, name), os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
 
 
 @contextmanager
@@ -46,7 +50,7 @@ def staged_directory(root: Path):
     stage = Path(tempfile.mkdtemp(dir=root.parent, prefix=f".{root.name}.", suffix=".tmp"))
     try:
         yield stage
-        _fsync_tree(stage)
+        _flush_to_disk(stage)
         publish_mode(stage, directory=True)
         if root.exists():
             root.rmdir()

@@ -1,0 +1,170 @@
+"""LeRobot v3.0 export (augmented copies become episodes) and import (single rate, ratio 1), read
+back with pyarrow and PyAV only: the layout LeRobot documents, row counts, features, frames."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import av
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from dabi_exp.augment import Dabi, Downsample
+from dabi_exp.augment.index_window import nearest_index
+from dabi_exp.convert import ConvertError, convert
+from dabi_exp.convert.ros2_writer import write_episode_bag
+from dabi_exp.recording import load_dataset, load_dataset_info
+from dabi_exp.source.synthetic import synthetic_episode, write_synthetic_dataset
+from tests.test_convert_ros2 import convert_cfg
+
+SHAPE = (24, 32)
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    return write_synthetic_dataset(tmp_path_factory.mktemp("rec") / "rec", n_episodes=5, duration=0.3,
+                                   image_shape=SHAPE)
+
+
+def export(recording, out, augment="dabi", *more):
+    return convert(convert_cfg("input=dabi", f"input.path={recording}", "output=lerobot", f"output.root={out}",
+                               f"export.augment={augment}", *more))
+
+
+def decode(path: Path) -> tuple[np.ndarray, list[float], av.codec.context.CodecContext]:
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        frames = [(f.to_ndarray(format="rgb24"), float(f.time)) for f in c.decode(s)]
+        return np.stack([f for f, _ in frames]), [t for _, t in frames], s.codec_context.name
+
+
+def test_dabi_export_makes_50_episodes_in_the_v3_layout(recording, tmp_path):
+    out = tmp_path / "lr"
+    summary = export(recording, out, "dabi")
+    assert "5 demo(s) x export.augment=dabi -> 50 episode(s)" in summary
+    files = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+    assert files == ["data/chunk-000/file-000.parquet", "meta/dabi_exp.json", "meta/episodes/chunk-000/file-000.parquet",
+                     "meta/info.json", "meta/stats.json", "meta/tasks.parquet",
+                     "videos/observation.images.gripper/chunk-000/file-000.mp4",
+                     "videos/observation.images.overhead/chunk-000/file-000.mp4"]
+    info = json.loads((out / "meta/info.json").read_text())
+    assert info["codebase_version"] == "v3.0" and info["fps"] == 100 and info["total_episodes"] == 50
+    assert info["splits"] == {"train": "0:50"} and info["total_tasks"] == 1
+    assert info["data_path"] == "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+    assert info["video_path"] == "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
+    feats = info["features"]
+    assert feats["observation.images.overhead"]["shape"] == [24, 32, 3]
+    assert feats["observation.images.overhead"]["info"]["video.codec"] == "h264"
+    assert feats["observation.state"]["shape"] == [15] and feats["action"]["shape"] == [15]
+    assert feats["observation.follower_window"]["shape"] == [10, 15]
+    assert feats["action.leader_window"]["shape"] == [10, 15]
+    for key in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
+        assert key in feats
+
+    data = pq.read_table(out / "data/chunk-000/file-000.parquet")
+    assert data.num_rows == info["total_frames"]
+    # 31 frames x 10 copies per demo, less the frames whose DABI offset runs off either end (4 + 5)
+    assert info["total_frames"] == 5 * (31 * 10 - 9)
+    assert set(data.column_names) == {k for k, f in feats.items() if f["dtype"] != "video"}
+    outer = data.schema.field("observation.follower_window").type
+    assert (outer.list_size, outer.value_type.list_size, str(outer.value_type.value_type)) == (10, 15, "float")
+    assert data.schema.field("observation.state").type.list_size == 15
+    eps = pq.read_table(out / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    assert [e["episode_index"] for e in eps] == list(range(50))
+    assert sum(e["length"] for e in eps) == data.num_rows
+    assert all(e["dataset_to_index"] - e["dataset_from_index"] == e["length"] for e in eps)
+    tasks = pq.read_table(out / "meta/tasks.parquet")
+    assert tasks.column("task").to_pylist() == ["put the foam ball in the drawer"]
+    assert json.loads(tasks.schema.metadata[b"pandas"])["index_columns"] == ["task"]
+    stats = json.loads((out / "meta/stats.json").read_text())
+    assert stats["observation.state"]["count"] == [data.num_rows]
+    assert np.array(stats["observation.images.overhead"]["mean"]).shape == (3, 1, 1)
+
+    # the rows of copy c of demo d hold follower/leader at DABI's plan, windows around the frame
+    episodes = load_dataset(recording)
+    cols = data.to_pydict()
+    videos = {n: decode(out / f"videos/observation.images.{n}/chunk-000/file-000.mp4") for n in ("overhead", "gripper")}
+    assert videos["overhead"][2] == "h264" and len(videos["overhead"][0]) == 5 * 31
+    for e in (eps[0], eps[13], eps[49]):
+        ep = episodes[int(e["dabi/demo"].split("_")[1])]
+        frame_t = ep.cameras["overhead"].t
+        plan = Dabi().plans(ep.robot_t, frame_t)[e["dabi/copy"]]
+        valid = np.flatnonzero(plan >= 0)
+        rows = slice(e["dataset_from_index"], e["dataset_to_index"])
+        np.testing.assert_array_equal(np.array(cols["observation.state"][rows], np.float32), ep.follower[plan[valid]])
+        np.testing.assert_array_equal(np.array(cols["action"][rows], np.float32), ep.leader[plan[valid]])
+        anchor = nearest_index(ep.robot_t, frame_t[valid])
+        win = np.clip(anchor[:, None] + np.arange(-4, 6), 0, len(ep.robot_t) - 1)
+        np.testing.assert_array_equal(np.array(cols["observation.follower_window"][rows], np.float32), ep.follower[win])
+        np.testing.assert_array_equal(np.array(cols["action.leader_window"][rows], np.float32), ep.leader[win])
+        np.testing.assert_allclose(cols["observation.camera_time"][rows], frame_t[valid])
+        # the frame LeRobot would decode: from_timestamp + timestamp in the camera's video
+        frames, times, _ = videos["overhead"]
+        ts = np.array(cols["timestamp"][rows], np.float64)
+        for j in (0, len(ts) - 1):
+            k = int(np.argmin(np.abs(np.array(times) - (e["videos/observation.images.overhead/from_timestamp"] + ts[j]))))
+            assert np.abs(frames[k].astype(int) - np.asarray(ep.cameras["overhead"].frames[valid[j]]).astype(int)).mean() < 6
+
+
+def test_downsample_round_trip_through_lerobot_is_ratio_one(recording, tmp_path):
+    export(recording, tmp_path / "lr", "downsample")
+    summary = convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={tmp_path / 'back'}"))
+    assert "only Method 1 (augment=downsample) has anything to pair" in summary
+    info = load_dataset_info(tmp_path / "back")
+    assert info["robot_hz"] == 100 and info["cameras"] == {"overhead": 100, "gripper": 100}
+    assert "ratio 1" in info["note"]
+    back = load_dataset(tmp_path / "back")
+    src = load_dataset(recording)
+    assert len(back) == 5
+    for b, s in zip(back, src):
+        plan = Downsample().plans(s.robot_t, s.cameras["overhead"].t)[0]
+        np.testing.assert_array_equal(b.follower, s.follower[plan])
+        np.testing.assert_array_equal(b.leader, s.leader[plan])
+        np.testing.assert_allclose(b.robot_t, np.arange(len(plan)) / 100, atol=1e-6)
+        assert b.meta["object"] == "foam_ball" and b.meta["trained"] is True
+        diff = np.abs(np.asarray(b.cameras["gripper"].frames).astype(int) - np.asarray(s.cameras["gripper"].frames).astype(int))
+        assert diff.mean() < 6  # H.264 at crf 18
+        assert len(Dabi().plans(b.robot_t, b.cameras["overhead"].t)) == 1  # ratio 1: one copy
+
+
+def test_ros2_bag_straight_to_lerobot(tmp_path):
+    write_episode_bag(synthetic_episode(duration=0.3, image_shape=SHAPE), tmp_path / "bag", image="png")
+    out = tmp_path / "lr"
+    summary = convert(convert_cfg("input=ros2", f"input.path={tmp_path / 'bag'}", "input.object=glue_jar",
+                                  "input.cameras={overhead:/overhead/image_raw/compressed}", "output=lerobot",
+                                  f"output.root={out}", "export.augment=forward"))
+    assert "-> 10 episode(s)" in summary
+    eps = pq.read_table(out / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    assert {e["dabi/object"] for e in eps} == {"glue_jar"} and {e["dabi/trained"] for e in eps} == {False}
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp recording left
+
+
+def test_export_errors_leave_nothing(recording, tmp_path):
+    out = tmp_path / "lr"
+    with pytest.raises(ValueError, match="export.augment=nope"):
+        export(recording, out, "nope")
+    assert not out.exists()
+    rec = write_synthetic_dataset(tmp_path / "mixed", n_episodes=1, duration=0.3, image_shape=SHAPE)
+    text = (rec / "dataset.yaml").read_text().replace("gripper: 100.0", "gripper: 50.0")
+    (rec / "dataset.yaml").write_text(text)
+    with pytest.raises(Exception, match="gripper"):  # 50 Hz declared, 100 Hz measured: the loader names it
+        export(rec, out, "downsample")
+    assert not out.exists()
+
+
+def test_import_refuses_what_is_not_a_15_vector_or_not_v3(recording, tmp_path):
+    export(recording, tmp_path / "lr", "downsample")
+    info_path = tmp_path / "lr/meta/info.json"
+    info = json.loads(info_path.read_text())
+    info["features"]["observation.state"]["shape"] = [6]
+    info_path.write_text(json.dumps(info))
+    out = tmp_path / "back"
+    with pytest.raises(ConvertError, match=r"feature 'observation.state' has shape \[6\]"):
+        convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={out}"))
+    info["codebase_version"] = "v2.1"
+    info_path.write_text(json.dumps(info))
+    with pytest.raises(ConvertError, match="codebase_version is 'v2.1'"):
+        convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={out}"))
+    assert not out.exists()
