@@ -133,8 +133,8 @@ def save_episode(episode: Episode, path: str | Path, image_format: str = "png") 
     decoded-frame cache is written too, so the first load needs no decoding.
     """
     path = Path(path)
-    if image_format not in ("png", "jpg"):
-        raise ValueError(f"save_episode: image_format must be 'png' or 'jpg', got {image_format!r}")
+    if image_format not in ("png", "jpg", "mp4"):
+        raise ValueError(f"save_episode: image_format must be 'png', 'jpg' or 'mp4', got {image_format!r}")
     _check_arrays(episode, where=str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
@@ -158,6 +158,9 @@ def save_episode(episode: Episode, path: str | Path, image_format: str = "png") 
             np.savetxt(cam_dir / "timestamps.csv", np.column_stack([np.arange(n), cam.t]),
                        fmt=["%d", "%.9g"], delimiter=",", header="frame,t", comments="")
             frames = np.asarray(cam.frames)
+            if image_format == "mp4":  # one browser-playable H.264 video.mp4 (lossy; decoded on load)
+                _write_camera_video(cam_dir / VIDEO_NAME, frames, cam.t, name)
+                continue
             for i in range(n):
                 ok = cv2.imwrite(str(cam_dir / f"{i:06d}.{image_format}"),
                                  cv2.cvtColor(frames[i], cv2.COLOR_RGB2BGR), params)
@@ -172,6 +175,16 @@ def save_episode(episode: Episode, path: str | Path, image_format: str = "png") 
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return path
+
+
+def _write_camera_video(path: Path, frames: np.ndarray, t: np.ndarray, name: str) -> None:
+    from dabi_exp.h264 import write_video
+
+    if frames.shape[1] % 2 or frames.shape[2] % 2:
+        raise ValueError(f"camera {name!r}: H.264 (yuv420p) needs even frame sizes, got "
+                         f"{frames.shape[2]}x{frames.shape[1]}; use image_format='png'")
+    fps = 1.0 / float(np.median(np.diff(t))) if len(t) > 1 else 30.0  # the timestamps stay exact
+    write_video(path, frames, fps=fps, crf=18)
 
 
 def _check_arrays(episode: Episode, where: str) -> None:

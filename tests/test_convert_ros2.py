@@ -61,6 +61,19 @@ def test_round_trip_keeps_samples_stamps_and_frames(tmp_path, storage, image):
         assert sorted(p.suffix for p in (out / "episode_0000/cameras/overhead").glob("0*"))[0] == ".jpg"
 
 
+def test_cameras_as_h264_video(tmp_path):
+    from dabi_exp.h264 import read_video
+
+    ep = episode(duration=0.3)
+    write_episode_bag(ep, tmp_path / "bag", image="png")
+    convert(ros2_cfg(tmp_path / "bag", tmp_path / "rec", "output.video=true"))
+    video = tmp_path / "rec/episode_0000/cameras/gripper/video.mp4"
+    assert read_video(video)[2]["codec"] == "h264"
+    (got,) = load_dataset(tmp_path / "rec")
+    diff = np.abs(np.asarray(got.cameras["gripper"].frames).astype(int) - np.asarray(ep.cameras["gripper"].frames).astype(int))
+    assert diff.mean() < 4
+
+
 @pytest.mark.parametrize("encoding", ["rgb8", "bgr8", "mono8"])
 def test_raw_images_keep_their_pixels(tmp_path, encoding):
     ep = episode(duration=0.2)

@@ -54,3 +54,24 @@ def test_rollout_video_is_h264(tmp_path):
     path = video.close()
     got, _, info = read_video(path)
     assert info["codec"] == "h264" and got.shape == (5, 16, 40, 3)
+
+
+def test_recording_cameras_as_h264_video(tmp_path):
+    from dabi_exp.recording import load_episode, save_episode, write_dataset_info
+    from dabi_exp.source.synthetic import synthetic_episode
+
+    ep = synthetic_episode(duration=0.3, image_shape=(24, 32))
+    write_dataset_info(tmp_path)
+    save_episode(ep, tmp_path / "episode_0000", image_format="mp4")
+    cam = tmp_path / "episode_0000/cameras/overhead"
+    assert sorted(p.name for p in cam.iterdir() if not p.name.startswith(".")) == ["timestamps.csv", "video.mp4"]
+    _, _, info = read_video(cam / "video.mp4")
+    assert info["codec"] == "h264" and info["pix_fmt"] == "yuv420p"
+    got = load_episode(tmp_path / "episode_0000")
+    np.testing.assert_array_equal(got.cameras["overhead"].t, ep.cameras["overhead"].t)
+    diff = np.abs(np.asarray(got.cameras["overhead"].frames).astype(int) - ep.cameras["overhead"].frames.astype(int))
+    assert diff.mean() < 4
+    odd = synthetic_episode(duration=0.1, image_shape=(23, 32))
+    with pytest.raises(ValueError, match="needs even frame sizes"):
+        save_episode(odd, tmp_path / "episode_0001", image_format="mp4")
+    assert not (tmp_path / "episode_0001").exists()

@@ -72,7 +72,7 @@ def _ros2_to_recording(cfg, dest: Path) -> list[str]:
     episodes = []
     for i, bag in enumerate(bags):
         ep = read_bag(bag, opts)
-        write_bag_episode(ep, dest / f"episode_{i:04d}")
+        write_bag_episode(ep, dest / f"episode_{i:04d}", video=bool(cfg.output.get("video", False)))
         lines.append("  " + describe(ep))
         episodes.append(ep)
         # Keep only what the summary and the rates need: the frames are on disk now.

@@ -383,8 +383,9 @@ def read_bag(bag: Path, opts: Ros2Options) -> BagEpisode:
 # --------------------------------------------------------------------------------------------
 
 
-def write_bag_episode(ep: BagEpisode, path: Path) -> None:
-    """Write ``ep`` as a §3 episode directory (inside a staging dataset: not atomic by itself)."""
+def write_bag_episode(ep: BagEpisode, path: Path, video: bool = False) -> None:
+    """Write ``ep`` as a §3 episode directory (inside a staging dataset: not atomic by itself);
+    ``video``: each camera as one H.264 ``video.mp4`` instead of its JPEG/PNG files."""
     path.mkdir(parents=True)
     (path / "meta.yaml").write_text(yaml.safe_dump(ep.meta, sort_keys=False))
     table = np.column_stack([ep.robot_t, ep.leader, ep.follower])
@@ -396,8 +397,28 @@ def write_bag_episode(ep: BagEpisode, path: Path) -> None:
         t = ep.frame_t[name]
         np.savetxt(cam_dir / "timestamps.csv", np.column_stack([np.arange(len(t)), t]),
                    fmt=["%d", "%.9g"], delimiter=",", header="frame,t", comments="")
+        if video:
+            _write_video(cam_dir, frames, t, ep.bag, name)
+            continue
         for i, (data, suffix) in enumerate(frames):
             (cam_dir / f"{i:06d}{suffix}").write_bytes(data)
+
+
+def _write_video(cam_dir: Path, frames: list[tuple[bytes, str]], t: np.ndarray, bag: Path, name: str) -> None:
+    import cv2
+
+    from dabi_exp.h264 import H264Writer
+    from dabi_exp.recording import VIDEO_NAME
+
+    with H264Writer(cam_dir / VIDEO_NAME, fps=1.0 / float(np.median(np.diff(t))), crf=18) as writer:
+        for i, (data, _suffix) in enumerate(frames):
+            bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+            if bgr is None:
+                raise ConvertError(f"bag {bag}: camera {name!r} frame {i} does not decode")
+            if i == 0 and (bgr.shape[0] % 2 or bgr.shape[1] % 2):
+                raise ConvertError(f"bag {bag}: camera {name!r} is {bgr.shape[1]}x{bgr.shape[0]}; "
+                                   f"output.video=true (H.264) needs even sizes")
+            writer.write(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
 
 
 def dataset_rates(episodes: list[BagEpisode], cameras: list[str]) -> tuple[float, dict[str, float]]:
