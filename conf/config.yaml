@@ -24,6 +24,10 @@ cache_dir: ${oc.env:DABI_CACHE,${hydra:runtime.cwd}/outputs/cache}
 # torch threads of this job; auto = the machine's cores shared by the launcher's parallel jobs.
 threads: auto
 
+# Lightning loggers beside the contract metrics.csv (always written): csv, tensorboard, wandb
+# (offline), mlflow (file store), or a mapping with _target_; e.g. logger=[csv,tensorboard].
+logger: [csv]
+
 # Resume training from <run dir>/checkpoints/last.ckpt when it exists.
 resume: false
 

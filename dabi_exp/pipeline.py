@@ -49,6 +49,9 @@ def check_config(cfg: DictConfig) -> Augmenter:
         check_sim_window(augmenter, cfg.source)
     BiActConfig.from_cfg(cfg.model)  # ValueError naming model.<key>
     validate_trainer_cfg(cfg.trainer)  # ValueError naming trainer.<key>
+    from dabi_exp.policy.loggers import check_logger_spec
+
+    check_logger_spec(cfg.get("logger"))  # ValueError naming logger[i]
     if cfg.eval.enabled and kind == "sim":
         from dabi_exp.evaluation.evaluator import check_eval_cfg
 

@@ -54,3 +54,19 @@ def test_logger_spec_errors_name_the_entry(tmp_path):
 def test_mapping_entry_is_instantiated_in_the_run_dir(tmp_path):
     (lg,) = build_loggers([{"_target_": "lightning.pytorch.loggers.TensorBoardLogger", "name": "tb2"}], tmp_path)
     assert lg.log_dir.startswith(str(tmp_path / "tb2"))
+
+
+def test_logger_key_composes_and_is_checked_before_any_work():
+    from pathlib import Path
+
+    from hydra import compose, initialize_config_dir
+
+    import dabi_exp
+    from dabi_exp.policy.loggers import check_logger_spec
+
+    with initialize_config_dir(config_dir=str(Path(dabi_exp.__file__).parent / "conf"), version_base="1.3"):
+        assert list(compose("config").logger) == ["csv"]
+        cfg = compose("config", overrides=["logger=[csv,tensorboard]"])
+    check_logger_spec(cfg.logger)
+    with pytest.raises(ValueError, match=r"logger\[0\]: unknown logger 'tb'"):
+        check_logger_spec(["tb"])

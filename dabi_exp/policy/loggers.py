@@ -26,10 +26,32 @@ _NEEDS = {"tensorboard": ("tensorboard", "tensorboard"), "wandb": ("wandb", "wan
           "mlflow": ("mlflow", "mlflow")}  # name -> (module to import, pip extra)
 
 
+def _entries(spec) -> list:
+    if spec is None:
+        return []
+    if isinstance(spec, (DictConfig, ListConfig)):
+        spec = OmegaConf.to_container(spec, resolve=True)
+    return spec if isinstance(spec, list) else [spec]
+
+
+def check_logger_spec(spec) -> None:
+    """Refuse unknown names, mappings without ``_target_`` and missing packages, before any work."""
+    for i, entry in enumerate(_entries(spec)):
+        if isinstance(entry, dict):
+            if "_target_" not in entry:
+                raise ValueError(f"logger[{i}]: a mapping entry needs _target_ (a Lightning logger class)")
+            continue
+        if entry not in NAMES:
+            raise ValueError(f"logger[{i}]: unknown logger {entry!r}; use one of {list(NAMES)} or a "
+                             f"mapping with _target_")
+        if entry in _NEEDS:
+            module, extra = _NEEDS[entry]
+            if importlib.util.find_spec(module) is None:
+                raise ValueError(f"logger[{i}]: {entry!r} needs the {module} package: "
+                                 f"pip install 'dabi-exp[{extra}]'")
+
+
 def _named(name: str, run_dir: Path, run_name: str):
-    module, extra = _NEEDS[name]
-    if importlib.util.find_spec(module) is None:
-        raise ValueError(f"logger: {name!r} needs the {module} package: pip install 'dabi-exp[{extra}]'")
     from lightning.pytorch import loggers
 
     if name == "tensorboard":
@@ -44,23 +66,15 @@ def _named(name: str, run_dir: Path, run_name: str):
 
 def build_loggers(spec, run_dir: Path, run_name: str | None = None) -> list:
     """Loggers for ``spec`` (the ``logger`` config: None, a name, or a list) other than ``csv``."""
-    if spec is None:
-        return []
-    if isinstance(spec, (DictConfig, ListConfig)):
-        spec = OmegaConf.to_container(spec, resolve=True)
-    entries = spec if isinstance(spec, list) else [spec]
+    check_logger_spec(spec)
+    entries = _entries(spec)
     run_dir = Path(run_dir)
     run_name = run_name or run_dir.name
     out, seen = [], set()
-    for i, entry in enumerate(entries):
+    for entry in entries:
         if isinstance(entry, dict):
-            if "_target_" not in entry:
-                raise ValueError(f"logger[{i}]: a mapping entry needs _target_ (a Lightning logger class)")
             out.append(instantiate({"save_dir": str(run_dir), **entry}))
             continue
-        if entry not in NAMES:
-            raise ValueError(f"logger[{i}]: unknown logger {entry!r}; use one of {list(NAMES)} or a "
-                             f"mapping with _target_")
         if entry == "csv" or entry in seen:
             continue  # metrics.csv is always written
         seen.add(entry)
