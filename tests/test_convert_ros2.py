@@ -186,7 +186,7 @@ def test_app_exits_2_naming_the_topic(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "dabi_exp.convert", "input=ros2", f"input.path={tmp_path / 'bag'}",
          f"output.root={out}", "input.object=foam_ball", "input.follower_topic=/nope",
-         f"hydra.run.dir={tmp_path / 'hydra'}"], capture_output=True, text=True, timeout=120)
+         f"hydra.run.dir={tmp_path / 'hydra'}"], check=False, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert "topic /nope is missing" in proc.stderr
     assert not out.exists()

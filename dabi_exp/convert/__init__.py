@@ -62,7 +62,12 @@ def staged_directory(root: Path):
 
 def _ros2_to_recording(cfg, dest: Path) -> list[str]:
     from dabi_exp.convert.ros2 import (
-        Ros2Options, dataset_rates, describe, find_bags, read_bag, write_bag_episode,
+        Ros2Options,
+        dataset_rates,
+        describe,
+        find_bags,
+        read_bag,
+        write_bag_episode,
     )
     from dabi_exp.recording import RecordingError, load_dataset, write_dataset_info
 

@@ -31,6 +31,7 @@ from dabi_exp.convert import lerobot_layout as L
 from dabi_exp.convert.ros2 import ConvertError
 from dabi_exp.recording import JOINTS, QUANTITIES, STATE_DIM, Episode, load_dataset, load_dataset_info
 
+
 def _names(joints) -> list[str]:
     return [f"{q}.{j}" for q in QUANTITIES for j in joints]
 

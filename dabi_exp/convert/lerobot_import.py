@@ -20,7 +20,14 @@ import yaml
 from dabi_exp.convert import lerobot_layout as L
 from dabi_exp.convert.ros2 import ConvertError
 from dabi_exp.objects import OBJECTS
-from dabi_exp.recording import JOINTS, ROBOT_COLUMNS, STATE_DIM, RecordingError, load_dataset, write_dataset_info
+from dabi_exp.recording import (
+    JOINTS,
+    ROBOT_COLUMNS,
+    STATE_DIM,
+    RecordingError,
+    load_dataset,
+    write_dataset_info,
+)
 
 RATIO_ONE_NOTE = ("single-rate LeRobot data: robot and cameras both at {fps} Hz (ratio 1), so only "
                   "Method 1 (augment=downsample) has anything to pair; forward, dabi and nearest give "
