@@ -46,7 +46,7 @@ def plot_pairing(episode: Episode, augmenter: Augmenter, out: str | Path, method
     # rows from the top: robot ticks, each camera, then the copies
     rows = ["robot"] + [f"camera {c}" for c in cams] + [f"copy {k}" for k in range(n_copies)]
     y = {name: len(rows) - 1 - i for i, name in enumerate(rows)}
-    in_view = (robot_t >= t0) & (robot_t <= t1)
+    in_view = (robot_t >= t0 - period) & (robot_t <= t1 + period)  # the x limits are set below
     ax.vlines(robot_t[in_view] * ms, y["robot"] - 0.3, y["robot"] + 0.3, color="0.35", lw=0.8)
     colors = plt.get_cmap("tab10")
     for c in cams:
@@ -74,7 +74,10 @@ def plot_pairing(episode: Episode, augmenter: Augmenter, out: str | Path, method
         med = np.nanmedian(off) if np.isfinite(off).any() else np.nan
         rows[len(rows) - 1 - yk] = f"copy {k}  ({med:+.0f} ticks)" if np.isfinite(med) else f"copy {k}"
     ax.set_yticks([y[name] for name in y], [rows[len(rows) - 1 - y[name]] for name in y], fontsize=9)
-    ax.set_xlim(t0 * ms, (t1 + 0.05 * period) * ms)
+    paired = [robot_t[p[i]] for p in plans for i in frames_in_view if p[i] >= 0]
+    lo = min([t0, *paired]) - 0.5 * tick
+    hi = max([t1, *paired]) + 0.5 * tick  # every line ends inside the view
+    ax.set_xlim(lo * ms, hi * ms)
     ax.set_ylim(-0.8, len(rows) - 0.2)
     ax.set_xlabel("time on the robot clock [ms]")
     ax.grid(axis="x", color="0.9")
