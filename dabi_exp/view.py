@@ -37,13 +37,15 @@ def _window(items: list[str]) -> dict:
         key, sep, value = item.partition("=")
         if not sep:
             raise AugmentConfigError(f"--window {item!r}: expected KEY=VALUE (ratio, copies, stride, extra)")
+        if key not in ("ratio", "copies", "stride", "extra"):
+            raise AugmentConfigError(f"--window {item!r}: unknown key {key!r} (ratio, copies, stride, extra)")
         out[key] = yaml.safe_load(value)
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from dabi_exp.augment.by_name import augment_config, augmenter_by_name
+    from dabi_exp.augment.by_name import augmenter_by_name
     from dabi_exp.report.pairing import plot_pairing
 
     try:
@@ -56,9 +58,7 @@ def main(argv: list[str] | None = None) -> int:
             ep_dir = dirs[int(args.episode)]
         else:
             raise RecordingError(f"{args.dataset}: no episode {args.episode!r} ({len(dirs)} episodes)")
-        window = {**dict(augment_config(args.augment, key="--augment").items()), **_window(args.window)}
-        window = {k: v for k, v in window.items() if k in ("ratio", "copies", "stride", "extra")}
-        augmenter = augmenter_by_name(args.augment, window, key="--augment")
+        augmenter = augmenter_by_name(args.augment, _window(args.window), key="--augment")
         episode = load_episode(ep_dir, info)
         out = args.out or args.dataset / f"pairing_{args.augment}.png"
         plot_pairing(episode, augmenter, out, method=args.augment, camera=args.camera, start_s=args.start,

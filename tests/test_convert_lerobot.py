@@ -129,6 +129,13 @@ def test_downsample_round_trip_through_lerobot_is_ratio_one(recording, tmp_path)
         assert len(Dabi().plans(b.robot_t, b.cameras["overhead"].t)) == 1  # ratio 1: one copy
 
 
+def test_export_window_parameters_set_the_copies(recording, tmp_path):
+    summary = export(recording, tmp_path / "lr", "dabi", "export.window.copies=5", "export.window.stride=2")
+    assert "-> 25 episode(s)" in summary
+    prov = json.loads((tmp_path / "lr/meta/dabi_exp.json").read_text())
+    assert "copies=5" in prov["augmenter"] and "stride=2" in prov["augmenter"]
+
+
 def test_ros2_bag_straight_to_lerobot(tmp_path):
     write_episode_bag(synthetic_episode(duration=0.3, image_shape=SHAPE), tmp_path / "bag", image="png")
     out = tmp_path / "lr"
@@ -168,3 +175,22 @@ def test_import_refuses_what_is_not_a_15_vector_or_not_v3(recording, tmp_path):
     with pytest.raises(ConvertError, match="codebase_version is 'v2.1'"):
         convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={out}"))
     assert not out.exists()
+
+
+def test_app_exports_with_the_augmenter_named_by_export_augment(recording, tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "lr"
+    proc = subprocess.run([sys.executable, "-m", "dabi_exp.convert", "input=dabi", f"input.path={recording}",
+                           "output=lerobot", f"output.root={out}", "export.augment=forward",
+                           f"hydra.run.dir={tmp_path / 'hydra'}"], check=False, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "meta/info.json").read_text())["total_episodes"] == 50
+    bad = subprocess.run([sys.executable, "-m", "dabi_exp.convert", "input=dabi", f"input.path={recording}",
+                          "output=lerobot", f"output.root={tmp_path / 'lr2'}", "export.augment=nope",
+                          f"hydra.run.dir={tmp_path / 'hydra2'}"], check=False, capture_output=True, text=True,
+                         timeout=300)
+    assert bad.returncode == 2 and "export.augment=nope: no such augmenter config" in bad.stderr
+    assert not (tmp_path / "lr2").exists()

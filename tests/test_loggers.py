@@ -57,14 +57,12 @@ def test_mapping_entry_is_instantiated_in_the_run_dir(tmp_path):
 
 
 def test_logger_key_composes_and_is_checked_before_any_work():
-    from pathlib import Path
-
     from hydra import compose, initialize_config_dir
 
-    import dabi_exp
+    from dabi_exp.augment.by_name import conf_dir
     from dabi_exp.policy.loggers import check_logger_spec
 
-    with initialize_config_dir(config_dir=str(Path(dabi_exp.__file__).parent / "conf"), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         assert list(compose("config").logger) == ["csv"]
         cfg = compose("config", overrides=["logger=[csv,tensorboard]"])
     check_logger_spec(cfg.logger)

@@ -20,5 +20,7 @@ def test_view_errors_name_the_problem(synthetic_root, capsys):
     assert "--augment=nope: no such augmenter config" in capsys.readouterr().err
     assert main([str(synthetic_root), "--episode", "7"]) == 2
     assert "no episode '7' (2 episodes)" in capsys.readouterr().err
+    assert main([str(synthetic_root), "--window", "copeis=3"]) == 2
+    assert "unknown key 'copeis'" in capsys.readouterr().err
     assert main([str(synthetic_root), "--camera", "wrist"]) == 2
     assert "camera 'wrist' is not in the recording" in capsys.readouterr().err

@@ -10,30 +10,62 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
-from hydra.errors import HydraException
+from hydra.errors import HydraException, MissingConfigException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from dabi_exp.augment.base import AugmentConfigError, Augmenter
 
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+def conf_dir() -> Path:
+    """The config directory holding ``augment/`` and ``window/``: the package's ``dabi_exp/conf``,
+    or, in a source checkout that still keeps them at the top level, ``conf/``."""
+    packaged = Path(__file__).resolve().parents[1] / "conf"
+    if (packaged / "augment").is_dir():
+        return packaged
+    return Path(__file__).resolve().parents[2] / "conf"
+
+
+def _compose_isolated(overrides: list[str]) -> DictConfig:
+    """Compose from :func:`conf_dir` even inside a running Hydra app (whose global state is put back)."""
+    gh = GlobalHydra.instance()
+    saved = gh.hydra if gh.is_initialized() else None
+    gh.clear()
+    try:
+        with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+            return compose(overrides=overrides)
+    finally:
+        GlobalHydra.instance().clear()
+        if saved is not None:
+            GlobalHydra.instance().initialize(saved)
+
+
+def _found(cfg) -> bool:
+    return cfg is not None and isinstance(cfg.get("augment"), DictConfig) and \
+        isinstance(cfg.get("window"), DictConfig)
 
 
 def augment_config(name: str, window: DictConfig | dict | None = None, key: str = "augment") -> DictConfig:
-    """The resolved ``augment`` node of ``name`` with ``window`` overriding the window defaults."""
+    """The resolved ``augment`` node of ``name``; non-null entries of ``window`` (ratio, copies,
+    stride, extra) override ``window/default.yaml``."""
     overrides = [f"+augment={name}", "+window=default"]
     try:
-        if GlobalHydra.instance().is_initialized():  # inside a Hydra app: its own search path
-            cfg = compose(overrides=overrides)
-        else:
-            with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = None
+        if GlobalHydra.instance().is_initialized():  # inside a Hydra app: its own search path first
+            try:
                 cfg = compose(overrides=overrides)
+            except MissingConfigException:
+                cfg = None
+        if not _found(cfg):
+            cfg = _compose_isolated(overrides)
     except HydraException as e:
         raise AugmentConfigError(f"{key}={name}: no such augmenter config (conf/augment/{name}.yaml): "
                                  f"{str(e).splitlines()[0]}") from None
-    if window is not None:  # the caller's window (its own window group, overrides applied)
-        cfg.window = OmegaConf.merge(cfg.window, OmegaConf.create(OmegaConf.to_container(
-            OmegaConf.create(window), resolve=True)))
+    if not _found(cfg):
+        # without an augment/ group on the search path, `+augment=x` only adds the string "x"
+        raise AugmentConfigError(f"{key}={name}: no such augmenter config (conf/augment/{name}.yaml)")
+    if window is not None:  # the caller's window parameters, where set
+        given = OmegaConf.to_container(OmegaConf.create(window), resolve=True)
+        cfg.window = OmegaConf.merge(cfg.window, {k: v for k, v in given.items() if v is not None})
     OmegaConf.resolve(cfg)  # the method's ${window.*} against that window
     return cfg.augment
 

@@ -4,14 +4,18 @@
 defaults:
   - input: ros2
   - output: dabi
-  # window parameters of export.augment (the same group the train app uses)
-  - window: default
   - _self_
 
 export:
   # output=lerobot: the augmenter (a conf/augment/ name) whose copies become LeRobot episodes:
   # downsample = one episode per demo; dabi / forward / nearest = R episodes per demo (5 -> 50).
   augment: downsample
+  # its window parameters (DESIGN §4); null = window/default.yaml's (ratio auto, copies auto, ...)
+  window:
+    ratio: null
+    copies: null
+    stride: null
+    extra: null
 
 hydra:
   run:

@@ -105,7 +105,7 @@ def _lerobot_to_recording(cfg, dest: Path) -> list[str]:
 def _recording_to_lerobot(cfg, recording: Path, dest: Path) -> list[str]:
     from dabi_exp.convert.lerobot_export import export_lerobot
 
-    return export_lerobot(recording, dest, cfg.output, cfg.export, cfg.get("window"))
+    return export_lerobot(recording, dest, cfg.output, cfg.export, cfg.export.get("window"))
 
 
 _READERS = {"ros2": _ros2_to_recording, "lerobot": _lerobot_to_recording}
