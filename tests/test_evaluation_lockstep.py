@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
 from dabi_exp.evaluation.evaluator import evaluate_policy
-from dabi_exp.report.results import WALL_CLOCK_FIELDS
+from dabi_exp.results import WALL_CLOCK_FIELDS
 
 
 def _conf_dir():

@@ -1,17 +1,17 @@
 """Training: overfitting, train_policy outputs (metrics.csv, checkpoints), resume, determinism,
 checkpoint round-trip to load_policy."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 from omegaconf import OmegaConf
 
+from dabi_exp.conf import CONF_DIR, compose_config
 from dabi_exp.policy import BiActLightningModule, load_policy, train_policy
 from dabi_exp.policy.synthetic import SyntheticChunkDataset, SyntheticDataModule
 
-TINY = {"chunk_size": 5, "batch_size": 4, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
+TINY = {"chunk_size": 5, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
             "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "dropout": 0.0, "kl_weight": 1.0,
             "backbone": {"name": "small_cnn", "channels": [8, 16], "lr": 1e-3}}
 
@@ -25,7 +25,8 @@ def _restore_torch_determinism():
 
 
 def make_cfg(max_steps=6, seed=0, **trainer_over):
-    tr = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf/trainer/cpu.yaml")
+    tr = compose_config(overrides=["trainer=cpu"]).trainer
+    OmegaConf.set_struct(tr, False)  # tests add keys the real config lacks
     tr.max_steps = max_steps
     tr.val_check_interval = 3
     tr.log_every_n_steps = 1
@@ -168,7 +169,7 @@ def test_real_config_groups_compose_and_validate():
     from dabi_exp.policy import BiActConfig
     from dabi_exp.policy.training import validate_trainer_cfg
 
-    conf = str(Path(__file__).resolve().parents[1] / "conf")
+    conf = str(CONF_DIR)
     with initialize_config_dir(config_dir=conf, version_base="1.3"):
         for model in ("bi_act", "bi_act_small"):
             for trainer in ("cpu", "gpu", "ddp"):
@@ -176,5 +177,5 @@ def test_real_config_groups_compose_and_validate():
                 mc = BiActConfig.from_cfg(cfg.model)
                 tc = validate_trainer_cfg(cfg.trainer)
                 assert tc["max_steps"] > 0 and mc.chunk_size >= 1
-                assert {"chunk_size", "batch_size", "lr"} <= set(cfg.model)
+                assert {"_target_", "chunk_size", "lr"} <= set(cfg.model) and "batch_size" not in cfg.model
                 assert {"name", "weights"} <= set(cfg.model.backbone)

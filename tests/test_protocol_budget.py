@@ -1,11 +1,8 @@
 """The compute budget (trainer.budget, trainer.epochs, data.sampling), the split over copies, the
 schedule/EMA and the checkpoint rule, on small real-format recordings."""
 
-import json
 import math
-from pathlib import Path
 
-import numpy as np
 import pytest
 import torch
 from omegaconf import OmegaConf
@@ -21,8 +18,7 @@ from dabi_exp.policy.schedule import Schedule
 from dabi_exp.recording import load_dataset
 from dabi_exp.source.synthetic import write_synthetic_dataset
 
-ROOT = Path(__file__).resolve().parents[1]
-TINY = {"chunk_size": 3, "batch_size": 8, "lr": 1e-3, "hidden_dim": 16, "dim_feedforward": 32,
+TINY = {"chunk_size": 3, "lr": 1e-3, "hidden_dim": 16, "dim_feedforward": 32,
         "enc_layers": 1, "dec_layers": 1, "style_enc_layers": 1, "nheads": 2, "dropout": 0.0,
         "kl_weight": 1.0, "backbone": {"name": "small_cnn", "channels": [4], "lr": 1e-3}}
 
@@ -36,7 +32,10 @@ def five_demos(tmp_path_factory):
 
 
 def trainer_cfg(**over):
-    tr = OmegaConf.load(ROOT / "conf/trainer/cpu.yaml")
+    from dabi_exp.conf import compose_config
+
+    tr = compose_config(overrides=["trainer=cpu"]).trainer  # extends trainer/default.yaml
+    OmegaConf.set_struct(tr, False)
     tr.update({"max_steps": 5, "val_check_interval": None, "check_val_every_n_epoch": 1,
                "limit_val_batches": 2, "log_every_n_steps": 1, "enable_progress_bar": False, **over})
     return tr

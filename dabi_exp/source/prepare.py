@@ -12,14 +12,13 @@ import json
 import logging
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 from filelock import FileLock
 from omegaconf import DictConfig, OmegaConf
 
 import dabi_exp
-from dabi_exp.atomic_io import publish_mode
+from dabi_exp.atomic_io import atomic_directory
 from dabi_exp.recording import RecordingError, load_dataset, load_dataset_info
 from dabi_exp.source.manifest import manifest_problem, write_manifest
 
@@ -83,9 +82,7 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
                 f"config, hash {key}); choose an empty directory or remove it")
         from dabi_exp.source.sim.recorder import record_sim_dataset  # pybullet only when needed
 
-        tmp = Path(tempfile.mkdtemp(dir=root.parent, prefix=f".{root.name}.", suffix=".tmp"))
-        try:
-            publish_mode(tmp, directory=True)
+        with atomic_directory(root) as tmp:  # root, if it exists, is empty (checked above)
             record_sim_dataset(source_cfg, tmp, progress=progress)
             info_path = tmp / "dataset.yaml"
             info = load_dataset_info(tmp)
@@ -96,12 +93,6 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
             (tmp / "source_config.yaml").write_text(OmegaConf.to_yaml(source_cfg, resolve=True))
             load_dataset(tmp)  # validates, and builds every frame cache the manifest then covers
             write_manifest(tmp)
-            if root.exists():
-                root.rmdir()
-            os.replace(tmp, root)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
     log.info("Recorded %s (source hash %s)", root, key)
     return root
 

@@ -7,11 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dabi_exp.task import TaskEnv
+
 from .control import JointObserver, encoder, follower_ref
 from .rig import SimRig
 from .scene import CAMERA_NAMES, channel_limits
 from .stages import empty_stages, update_stages
-from .teleop import home_channels, object_placement
 
 
 @dataclass
@@ -21,7 +22,7 @@ class Observation:
     t: float  # s since reset (robot clock)
 
 
-class PutInDrawerEnv(SimRig):
+class PutInDrawerEnv(SimRig, TaskEnv):
     """``reset(object_name, seed)`` then ``step(leader_ref)`` once per camera period.
 
     Deterministic: the world is rebuilt on every reset, the object pose comes from ``seed`` only
@@ -30,8 +31,13 @@ class PutInDrawerEnv(SimRig):
     """
 
     camera_names: tuple[str, ...] = CAMERA_NAMES
+    source_kinds = ("sim",)  # built from a sim source config (scene, rates, image size)
 
-    def __init__(self, source_cfg):
+    @property
+    def camera_hz(self) -> float:
+        return float(self.cfg.camera_hz)
+
+    def __init__(self, source_cfg):  # a TaskEnv: built with source_cfg= by the task
         super().__init__(source_cfg)
         self.joint_limits = channel_limits()  # (lower[5], upper[5]) of the angle channels
         self.stages = empty_stages()
@@ -58,10 +64,8 @@ class PutInDrawerEnv(SimRig):
         from dabi_exp.objects import check_object_names
 
         check_object_names([object_name], "PutInDrawerEnv.reset")
-        xy, yaw = object_placement(self.cfg.scene, seed)
-        th0 = home_channels()
+        self.place_object(object_name, seed)
         sc = self.scene
-        sc.build(object_name, xy, yaw, th0)
         self.object_name = object_name
         q6, _ = sc.read()
         grav = sc.gravity(q6)
