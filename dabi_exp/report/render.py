@@ -292,7 +292,7 @@ def format_latex(collection: Collection) -> str:
         r"\begin{table*}[t]",
         r"  \centering",
         r"  \caption{" + tex_escape(col.task_title) + r": success rate per stage [\%], ours (paper). "
-        + tex_escape(_caption_lines(col)[0].replace("Cells: ours (paper). ", ""))
+        + tex_escape(" ".join(_caption_lines(col)).replace("Cells: ours (paper). ", ""))
         + "}",
         r"  \label{tab:table2_reproduction}",
         r"  \begin{tabular}{l|l|l|" + "c" * len(COLUMNS) + "|r}",
