@@ -73,6 +73,9 @@ def parse_run(cfg: DictConfig) -> RunPlan:
     model = ModelSpec.from_cfg(cfg.model)  # model._target_ checked, then ValueError naming model.<key>
     validate_trainer_cfg(cfg.trainer)  # ValueError naming trainer.<key>
     check_protocol_cfg(cfg)  # data.sampling/split, schedule.*, eval.checkpoint/curve_steps
+    from dabi_exp.policy.loggers import check_logger_spec
+
+    check_logger_spec(cfg.get("logger"))  # ValueError naming logger[i]
     if cfg.eval.enabled and task.env is not None:
         from dabi_exp.evaluation.evaluator import check_eval_cfg
 

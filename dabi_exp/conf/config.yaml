@@ -28,6 +28,10 @@ cache_dir: ${oc.env:DABI_CACHE,${hydra:runtime.cwd}/outputs/cache}
 # torch threads of this job; auto = the machine's cores shared by the launcher's parallel jobs.
 threads: auto
 
+# Lightning loggers beside the contract metrics.csv (always written): csv, tensorboard, wandb
+# (offline), mlflow (file store), or a mapping with _target_; e.g. logger=[csv,tensorboard].
+logger: [csv]
+
 # A run dir that already holds a run (e.g. a rerun with the same hydra.sweep.dir): auto/true skip
 # it when eval/results.json exists for this config, resume from its newest intact checkpoint
 # otherwise, and refuse a dir whose config_resolved.yaml differs in what defines the experiment
