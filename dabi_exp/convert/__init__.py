@@ -22,15 +22,19 @@ from dabi_exp.convert.ros2 import ConvertError
 __all__ = ["ConvertError", "convert", "staged_directory"]
 
 
-def _fsync_tree(root: Path) -> None:
-    """Flush every file under ``root`` to disk before the rename publishes it."""
-    for dirpath, _dirs, files in os.walk(root):
-        for name in files:
-            fd = os.open(os.path.join(dirpath, name), os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
+def _flush_to_disk(root: Path) -> None:
+    """Flush what was written under ``root`` before the rename publishes it: one ``sync`` for the
+    whole tree (an fsync per file took 100 s for the 20k frames of a 50-episode dataset here)."""
+    if hasattr(os, "sync"):
+        os.sync()
+    else:  # no sync(2): fall back to one fsync per file
+        for dirpath, _dirs, files in os.walk(root):
+            for name in files:
+                fd = os.open(os.path.join(dirpath, name), os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
 
 
 @contextmanager
@@ -46,7 +50,7 @@ def staged_directory(root: Path):
     stage = Path(tempfile.mkdtemp(dir=root.parent, prefix=f".{root.name}.", suffix=".tmp"))
     try:
         yield stage
-        _fsync_tree(stage)
+        _flush_to_disk(stage)
         publish_mode(stage, directory=True)
         if root.exists():
             root.rmdir()
@@ -58,7 +62,12 @@ def staged_directory(root: Path):
 
 def _ros2_to_recording(cfg, dest: Path) -> list[str]:
     from dabi_exp.convert.ros2 import (
-        Ros2Options, dataset_rates, describe, find_bags, read_bag, write_bag_episode,
+        Ros2Options,
+        dataset_rates,
+        describe,
+        find_bags,
+        read_bag,
+        write_bag_episode,
     )
     from dabi_exp.recording import RecordingError, load_dataset, write_dataset_info
 
@@ -68,7 +77,7 @@ def _ros2_to_recording(cfg, dest: Path) -> list[str]:
     episodes = []
     for i, bag in enumerate(bags):
         ep = read_bag(bag, opts)
-        write_bag_episode(ep, dest / f"episode_{i:04d}")
+        write_bag_episode(ep, dest / f"episode_{i:04d}", video=bool(cfg.output.get("video", False)))
         lines.append("  " + describe(ep))
         episodes.append(ep)
         # Keep only what the summary and the rates need: the frames are on disk now.
@@ -96,7 +105,7 @@ def _lerobot_to_recording(cfg, dest: Path) -> list[str]:
 def _recording_to_lerobot(cfg, recording: Path, dest: Path) -> list[str]:
     from dabi_exp.convert.lerobot_export import export_lerobot
 
-    return export_lerobot(recording, dest, cfg.output, cfg.export, cfg.get("window"))
+    return export_lerobot(recording, dest, cfg.output, cfg.export, cfg.export.get("window"))
 
 
 _READERS = {"ros2": _ros2_to_recording, "lerobot": _lerobot_to_recording}
