@@ -17,12 +17,8 @@ from omegaconf import DictConfig, OmegaConf
 from dabi_exp.augment.base import AugmentConfigError, Augmenter
 
 def conf_dir() -> Path:
-    """The config directory holding ``augment/`` and ``window/``: the package's ``dabi_exp/conf``,
-    or, in a source checkout that still keeps them at the top level, ``conf/``."""
-    packaged = Path(__file__).resolve().parents[1] / "conf"
-    if (packaged / "augment").is_dir():
-        return packaged
-    return Path(__file__).resolve().parents[2] / "conf"
+    """The packaged config directory (``dabi_exp/conf``) holding ``augment/`` and ``window/``."""
+    return Path(__file__).resolve().parents[1] / "conf"
 
 
 def _compose_isolated(overrides: list[str]) -> DictConfig:
