@@ -50,8 +50,13 @@ def atomic_write_text(path, text: str) -> Path:
 
 
 def _fsync_tree(root: Path) -> None:
-    """fsync every file and directory below ``root`` (then ``root``), so a rename that publishes
-    ``root`` never exposes entries whose data is still only in the page cache."""
+    """Flush every file and directory below ``root`` before a rename publishes ``root``, so it
+    never exposes entries whose data is still only in the page cache. One sync(2) flushes the
+    whole tree at once (an fsync per file took 100 s for the 20k frames of a 50-episode dataset
+    here); where there is no sync(2), each file and directory is fsynced."""
+    if hasattr(os, "sync"):
+        os.sync()
+        return
     for dirpath, _dirnames, filenames in os.walk(root, topdown=False):
         for name in filenames:
             fd = os.open(os.path.join(dirpath, name), os.O_RDONLY)

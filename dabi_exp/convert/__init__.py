@@ -9,32 +9,16 @@ was) and the error names the bag, topic or file at fault.
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from dabi_exp.atomic_io import publish_mode
+from dabi_exp.atomic_io import atomic_directory
 from dabi_exp.convert.ros2 import ConvertError
 
 __all__ = ["ConvertError", "convert", "staged_directory"]
-
-
-def _flush_to_disk(root: Path) -> None:
-    """Flush what was written under ``root`` before the rename publishes it: one ``sync`` for the
-    whole tree (an fsync per file took 100 s for the 20k frames of a 50-episode dataset here)."""
-    if hasattr(os, "sync"):
-        os.sync()
-    else:  # no sync(2): fall back to one fsync per file
-        for dirpath, _dirs, files in os.walk(root):
-            for name in files:
-                fd = os.open(os.path.join(dirpath, name), os.O_RDONLY)
-                try:
-                    os.fsync(fd)
-                finally:
-                    os.close(fd)
 
 
 @contextmanager
@@ -46,18 +30,8 @@ def staged_directory(root: Path):
     root = Path(root)
     if root.exists() and (not root.is_dir() or any(root.iterdir())):
         raise ConvertError(f"output.root {root}: exists and is not empty; give a new or empty directory")
-    root.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=root.parent, prefix=f".{root.name}.", suffix=".tmp"))
-    try:
+    with atomic_directory(root) as stage:  # an existing empty root is replaced by the rename
         yield stage
-        _flush_to_disk(stage)
-        publish_mode(stage, directory=True)
-        if root.exists():
-            root.rmdir()
-        os.replace(stage, root)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
 
 
 def _ros2_to_recording(cfg, dest: Path) -> list[str]:
