@@ -4,6 +4,7 @@ Subprocesses of the real apps on real sim rollouts; slow (minutes), so marked `s
 """
 
 import csv
+import itertools
 import json
 import os
 import subprocess
@@ -51,12 +52,11 @@ def test_smoke_sweep_produces_table2_from_real_rollouts(tmp_path, cache_dir):
     # the seed-level statistics and the per-seed plot beside table2.*
     summary = read_csv(sweep / "summary.csv")
     assert list(summary[0]) == ["method", "seeds", "trials", "total", "ci_low", "ci_high"]
-    assert [(r["method"], r["seeds"], r["trials"]) for r in summary] == [
-        ("downsample", "1", "2"), ("forward", "1", "2"), ("dabi", "1", "2")]
+    methods = ["downsample", "forward", "dabi", "replay"]  # the replay floor is compared like a method
+    assert [(r["method"], r["seeds"], r["trials"]) for r in summary] == [(m, "1", "2") for m in methods]
     comparisons = read_csv(sweep / "comparisons.csv")
     assert [(r["method_a"], r["method_b"], r["seeds"], r["p_value"]) for r in comparisons] == [
-        ("downsample", "forward", "1", "1"), ("downsample", "dabi", "1", "1"),
-        ("forward", "dabi", "1", "1")]  # one seed: no test can say anything
+        (a, b, "1", "1") for a, b in itertools.combinations(methods, 2)]  # one seed: no test can say anything
     assert (sweep / "seeds.png").read_bytes()[:4] == b"\x89PNG"
     jobs = sorted(p for p in sweep.iterdir() if (p / "eval" / "results.json").is_file())
     assert len(jobs) == 4
