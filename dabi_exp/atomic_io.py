@@ -23,26 +23,35 @@ def publish_mode(path, directory: bool = False) -> None:
     os.chmod(path, (0o777 if directory else 0o666) & ~_umask())
 
 
-def atomic_write_bytes(path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same directory + os.replace, so a
-    reader never sees a half-written file (also safe with concurrent writers: last one wins)."""
+@contextmanager
+def atomic_file(path, prefix: str | None = None, suffix: str = ".tmp"):
+    """Yield a binary file object whose contents replace ``path`` when the block succeeds: a temp
+    file in the same directory (``prefix`` defaults to ``.<name>.``), fsync, rename, then an fsync
+    of the directory so the rename itself survives a crash. On any error the temp file is removed
+    and ``path`` is left as it was."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}." if prefix is None else prefix, suffix=suffix,
+                               dir=path.parent)
     try:
         publish_mode(tmp)
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        Path(tmp).unlink(missing_ok=True)
         raise
-    return path
+    _fsync_dir(path.parent)
+
+
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_file`); with concurrent writers the
+    last one wins."""
+    with atomic_file(path) as f:
+        f.write(data)
+    return Path(path)
 
 
 def atomic_write_text(path, text: str) -> Path:
@@ -68,9 +77,14 @@ def _fsync_tree(root: Path) -> None:
 
 
 def _fsync_dir(path) -> None:
-    fd = os.open(path, os.O_RDONLY)
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:  # a platform without directory fds
+        return
     try:
         os.fsync(fd)
+    except OSError:
+        pass
     finally:
         os.close(fd)
 

@@ -11,13 +11,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from dabi_exp.atomic_io import atomic_write_text, publish_mode
+from dabi_exp.atomic_io import atomic_file, atomic_write_text
 
 CACHE_DIRNAME = ".cache"
 
@@ -46,17 +45,8 @@ def write_frame_cache(cam_dir: Path, files: list[Path], frames: np.ndarray) -> N
     rename), so concurrent readers see the old cache or the new one, never half of one."""
     npy, key_file = cache_paths(cam_dir)
     npy.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=npy.parent, prefix=".frames.", suffix=".npy")
-    try:
-        publish_mode(tmp)
-        with os.fdopen(fd, "wb") as f:
-            np.save(f, np.ascontiguousarray(frames, dtype=np.uint8))
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, npy)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_file(npy, prefix=".frames.", suffix=".npy") as f:
+        np.save(f, np.ascontiguousarray(frames, dtype=np.uint8))
     atomic_write_text(key_file, json.dumps({"fingerprint": _fingerprint(files),
                                              "shape": list(frames.shape)}))
 

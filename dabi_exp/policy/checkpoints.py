@@ -10,8 +10,6 @@ reader sees the old checkpoint or the new one, never a torn one.
 from __future__ import annotations
 
 import logging
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +17,7 @@ import lightning.pytorch as pl
 import torch
 from lightning.fabric.plugins.io.torch_io import TorchCheckpointIO
 
-from dabi_exp.atomic_io import publish_mode
+from dabi_exp.atomic_io import atomic_file
 
 log = logging.getLogger(__name__)
 
@@ -28,34 +26,10 @@ TMP_PREFIX, TMP_SUFFIX = ".ckpt-", ".tmp"
 RESUME_KEYS = ("state_dict", "global_step", "loops", "optimizer_states")
 
 
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # e.g. a platform without directory fds
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 def atomic_torch_save(obj: Any, path: str | Path) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=TMP_PREFIX + path.name + ".", suffix=TMP_SUFFIX, dir=path.parent)
-    try:
-        publish_mode(tmp)
-        with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    _fsync_dir(path.parent)
+    with atomic_file(path, prefix=TMP_PREFIX + path.name + ".", suffix=TMP_SUFFIX) as f:
+        torch.save(obj, f)
     return path
 
 
