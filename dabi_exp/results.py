@@ -40,6 +40,16 @@ RESULTS_RELPATH = Path("eval") / "results.json"
 WALL_CLOCK_FIELDS: tuple[str, ...] = ("timing", "wall_seconds", "inference_ms_mean", "checkpoint")
 
 
+def without_wall_clock(node):
+    """``node`` (a results dict, or any part of one) without the WALL_CLOCK_FIELDS at any depth:
+    what two identical runs must agree on."""
+    if isinstance(node, dict):
+        return {k: without_wall_clock(v) for k, v in node.items() if k not in WALL_CLOCK_FIELDS}
+    if isinstance(node, list):
+        return [without_wall_clock(v) for v in node]
+    return node
+
+
 def make_cumulative(stages: Mapping[str, Any], order: Sequence[str] = STAGES) -> dict[str, bool]:
     """Return ``{stage: bool}`` for every stage of ``order``, where a stage counts only if all
     earlier stages did (a missing stage counts as not reached). Unknown stage names raise ValueError."""

@@ -11,18 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from dabi_exp.results import WALL_CLOCK_FIELDS
+from dabi_exp.results import without_wall_clock
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _strip(node):
-    """Drop what measures the machine, not the experiment (timings) or where it ran (paths)."""
-    if isinstance(node, dict):
-        return {k: _strip(v) for k, v in node.items() if k not in WALL_CLOCK_FIELDS}
-    if isinstance(node, list):
-        return [_strip(v) for v in node]
-    return node
 
 
 @pytest.mark.slow
@@ -39,4 +30,4 @@ def test_a_smoke_run_twice_gives_identical_results(tmp_path):
     a, b = results
     assert a["provenance"]["threads"] == 1 and a["provenance"]["training"]["threads"] == 1
     assert a["provenance"]["torch"] and a["provenance"]["code_version"]
-    assert _strip(a) == _strip(b)
+    assert without_wall_clock(a) == without_wall_clock(b)

@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
 from dabi_exp.evaluation.evaluator import evaluate_policy
-from dabi_exp.results import WALL_CLOCK_FIELDS
+from dabi_exp.results import without_wall_clock
 
 
 def _conf_dir():
@@ -47,14 +47,6 @@ class DrivingPolicy:
         return np.stack([self(i, s) for i, s in zip(images, states)])
 
 
-def _strip(node):
-    if isinstance(node, dict):
-        return {k: _strip(v) for k, v in node.items() if k not in WALL_CLOCK_FIELDS}
-    if isinstance(node, list):
-        return [_strip(v) for v in node]
-    return node
-
-
 @pytest.fixture(scope="module")
 def cfg():
     with initialize_config_dir(str(_conf_dir()), version_base=None):
@@ -80,7 +72,7 @@ def test_lockstep_equals_sequential(cfg, tmp_path):
         if envs > 1:
             assert max(policy.batch_sizes) == 3  # one call answered three trials
     assert runs[3]["timing"]["envs"] == 3 and runs[1]["timing"]["envs"] == 1
-    assert _strip(runs[1]) == _strip(runs[3])
+    assert without_wall_clock(runs[1]) == without_wall_clock(runs[3])
     # every env saw exactly the observations of the sequential run (no row mixed up between envs)
     assert seen[1] == seen[3] and len(set(seen[1])) > len(seen[1]) // 2
     trials = [t for o in runs[1]["objects"] for t in o["trials"]]
