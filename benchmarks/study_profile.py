@@ -192,11 +192,14 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
     cfg = compose(overrides + [f"threads={threads}"], code_root)  # the profiled tree's own configs
     HydraConfig.instance().set_config(cfg)
     full_steps = int(cfg.trainer.max_steps)
-    full_trials = len(cfg.eval.objects) * int(cfg.eval.trials)
+    # eval.objects: null means every object of the task (newer configs); older ones list them
+    all_objects = cfg.eval.objects if cfg.eval.get("objects") is not None else list(
+        cfg.task.objects)
+    full_trials = len(all_objects) * int(cfg.eval.trials)
     with open_dict(cfg):
         cfg.trainer.max_steps = steps
         cfg.trainer.val_check_interval = min(int(cfg.trainer.get("val_check_interval") or steps), steps)
-        cfg.eval.objects = list(cfg.eval.objects)[:objects]
+        cfg.eval.objects = list(all_objects)[:objects]
         cfg.eval.trials = trials
         del cfg.hydra
     install_lightning_profiler()

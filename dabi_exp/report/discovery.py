@@ -36,7 +36,7 @@ class Run:
 
 
 
-def _is_job_dir(path: Path) -> bool:
+def is_job_dir(path: Path) -> bool:
     return (
         (path / RESULTS_RELPATH).is_file()
         or (path / ".hydra").is_dir()
@@ -44,7 +44,7 @@ def _is_job_dir(path: Path) -> bool:
     )
 
 
-def _find_job_dirs(sweep: Path) -> list[Path]:
+def find_job_dirs(sweep: Path) -> list[Path]:
     found: list[Path] = []
 
     def walk(d: Path, depth: int) -> None:
@@ -53,7 +53,7 @@ def _find_job_dirs(sweep: Path) -> list[Path]:
         except OSError:
             return
         for child in children:
-            if _is_job_dir(child):
+            if is_job_dir(child):
                 found.append(child)
             elif depth < _MAX_DEPTH:
                 walk(child, depth + 1)
@@ -191,10 +191,10 @@ def find_runs(dirs: Iterable) -> tuple[list[Run], list[str]]:
                 else:
                     runs.append(Run(d, d.parent, data["method"], data["seed"], data))
             continue
-        if _is_job_dir(d) and not (d / "multirun.yaml").is_file():
+        if is_job_dir(d) and not (d / "multirun.yaml").is_file():
             _load_job(d, d, runs, problems, seen)
             continue
-        jobs = _find_job_dirs(d)
+        jobs = find_job_dirs(d)
         if not jobs and not (d / "multirun.yaml").is_file():
             problems.append(
                 f"{d}: neither a run dir (no {RESULTS_RELPATH.as_posix()}, .hydra/ or "

@@ -1,0 +1,64 @@
+"""Keep the evidence of a sweep without its bulk: copy every job's small records (each
+``results.json``, ``training.json``, the resolved config, the Hydra overrides and a failed job's error) into an archive
+dir, one sub-dir per job, so ``python -m dabi_exp.table`` re-makes the tables from the archive alone.
+Checkpoints, frames, videos and logs stay behind.
+
+Each job is published atomically (a temp dir, then a rename): an interrupted archive leaves either
+the old copy of a job or the new one, never half of it.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from dabi_exp.atomic_io import atomic_directory, atomic_write_bytes
+from dabi_exp.report.discovery import JOB_ERROR_NAME, find_job_dirs, is_job_dir
+
+# What a job dir keeps in the archive (relative paths; globs allowed). Everything the table app
+# reads, and what says how the run was made.
+KEPT = ("eval/results.json", "eval/step_*/results.json", "training.json", "config_resolved.yaml",
+        ".hydra/overrides.yaml", JOB_ERROR_NAME)
+
+
+@dataclass
+class ArchivedJob:
+    source: Path
+    dest: Path
+    files: int
+    has_results: bool
+
+
+def job_dirs(source: Path) -> list[Path]:
+    """The job dirs of a sweep dir, or ``[source]`` for a run dir."""
+    source = Path(source)
+    if is_job_dir(source):
+        return [source]
+    return find_job_dirs(source)
+
+
+def archive_jobs(source: Path, dest: Path) -> list[ArchivedJob]:
+    """Copy the kept files of every job under ``source`` (a sweep or run dir) into
+    ``dest/<job name>/``, replacing an earlier copy of the same job. Jobs without any kept file
+    are skipped (never started); a job that failed keeps its config, so the table names it."""
+    source, dest = Path(source), Path(dest)
+    if not source.is_dir():
+        raise FileNotFoundError(f"{source}: no such sweep or run directory")
+    out: list[ArchivedJob] = []
+    sweep_file = source / "multirun.yaml"  # lets the table name jobs that never started
+    if sweep_file.is_file():
+        dest.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(dest / "multirun.yaml", sweep_file.read_bytes())
+    for job in job_dirs(source):
+        files = sorted({f for pattern in KEPT for f in job.glob(pattern) if f.is_file()})
+        if not files:
+            continue
+        target = dest / job.relative_to(source) if job != source else dest / job.name
+        with atomic_directory(target, replace=True) as tmp:
+            for f in files:
+                rel = f.relative_to(job)
+                (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(f, tmp / rel)
+        out.append(ArchivedJob(job, target, len(files), (job / "eval" / "results.json").is_file()))
+    return out

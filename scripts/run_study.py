@@ -1,0 +1,121 @@
+"""Run a study protocol seed by seed, archive each seed's evidence, and re-make its tables.
+
+For every seed: one Hydra sweep of the experiment's methods (``python -m dabi_exp.train -m
+experiment=<protocol> seed=<s>``, in ``<sweeps>/<name>/seed<s>``; a rerun in the same dir skips
+finished jobs), then its small records are copied to ``<out>/<name>/runs/seed<s>/`` (results,
+training records, configs; no checkpoints or frames), the seed's wall and CPU time are added to
+``<out>/<name>/cost.csv``, and ``python -m dabi_exp.table`` re-makes ``summary.csv``,
+``comparisons.csv``, ``table2.*`` and the plots in ``<out>/<name>/`` from the archive alone. A seed
+already in cost.csv with every job tabled is skipped, so the command can be stopped and rerun.
+
+    python scripts/run_study.py table2_act --seeds 0 1 2 3 4 5
+    python scripts/run_study.py table2_equal --seeds 0 1 2 3 4 5
+    python scripts/run_study.py table2_equal --name timing_drop10 --seeds 0 1 2 \\
+        --set source.camera.drop_prob=0.1 'hydra.sweeper.params.augment=downsample,forward,dabi,nearest'
+
+CPU seconds are those of the sweep's processes (``getrusage(RUSAGE_CHILDREN)``), so they count
+every job's work whatever ran in parallel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from dabi_exp.atomic_io import atomic_write_text  # noqa: E402
+from dabi_exp.report.archive import archive_jobs  # noqa: E402
+
+COST_FIELDS = ["seed", "jobs", "tabled", "wall_s", "cpu_s", "returncode", "finished_utc", "overrides"]
+
+
+def read_cost(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def write_cost(path: Path, rows: list[dict]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=COST_FIELDS)
+    w.writeheader()
+    for row in sorted(rows, key=lambda r: int(r["seed"])):
+        w.writerow({k: row.get(k, "") for k in COST_FIELDS})
+    atomic_write_text(path, buf.getvalue())
+
+
+def children_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def run_seed(protocol: str, seed: int, sweep_dir: Path, overrides: list[str]) -> tuple[int, float, float]:
+    cmd = [sys.executable, "-m", "dabi_exp.train", "-m", f"experiment={protocol}", f"seed={seed}",
+           f"hydra.sweep.dir={sweep_dir}", *overrides]
+    print(f"\n== {protocol} seed {seed}: {' '.join(cmd[1:])}", flush=True)
+    wall0, cpu0 = time.perf_counter(), children_cpu()
+    rc = subprocess.call(cmd, cwd=str(ROOT))
+    return rc, time.perf_counter() - wall0, children_cpu() - cpu0
+
+
+def make_tables(runs_dir: Path, out_dir: Path) -> int:
+    return subprocess.call([sys.executable, "-m", "dabi_exp.table", str(runs_dir), "--out", str(out_dir)],
+                           cwd=str(ROOT), stdout=subprocess.DEVNULL)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("protocol", help="an experiment config: table2_act, table2_equal, ...")
+    ap.add_argument("--seeds", type=int, nargs="+", required=True)
+    ap.add_argument("--name", default=None, help="study sub-dir (default: the protocol)")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "study")
+    ap.add_argument("--sweeps", type=Path, default=ROOT / "outputs" / "study",
+                    help="where the sweeps (with checkpoints) run")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="extra Hydra overrides")
+    ap.add_argument("--force", action="store_true", help="rerun seeds already archived")
+    args = ap.parse_args(argv)
+    name = args.name or args.protocol
+    study = args.out / name
+    runs = study / "runs"
+    cost_path = study / "cost.csv"
+    for seed in args.seeds:
+        rows = read_cost(cost_path)
+        done = [r for r in rows if int(r["seed"]) == seed and r["returncode"] == "0"
+                and r["jobs"] == r["tabled"]]
+        if done and not args.force:
+            print(f"seed {seed}: archived already ({cost_path}); --force reruns it")
+            continue
+        sweep_dir = (args.sweeps / name / f"seed{seed}").resolve()
+        rc, wall, cpu = run_seed(args.protocol, seed, sweep_dir, args.set)
+        jobs = archive_jobs(sweep_dir, runs / f"seed{seed}") if sweep_dir.is_dir() else []
+        tabled = sum(j.has_results for j in jobs)
+        rows = [r for r in read_cost(cost_path) if int(r["seed"]) != seed]
+        rows.append({"seed": seed, "jobs": len(jobs), "tabled": tabled, "wall_s": f"{wall:.0f}",
+                     "cpu_s": f"{cpu:.0f}", "returncode": rc,
+                     "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                     "overrides": " ".join(args.set)})
+        write_cost(cost_path, rows)
+        if runs.is_dir():
+            make_tables(runs, study)
+        print(f"seed {seed}: rc {rc}, {tabled}/{len(jobs)} jobs tabled, {wall / 60:.1f} min wall, "
+              f"{cpu / 3600:.2f} CPU h; tables in {study}", flush=True)
+    rows = read_cost(cost_path)
+    if rows:
+        print(f"{name}: {len(rows)} seed(s), {sum(float(r['wall_s']) for r in rows) / 3600:.2f} h wall, "
+              f"{sum(float(r['cpu_s']) for r in rows) / 3600:.2f} CPU h ({cost_path})")
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    sys.exit(main())
