@@ -28,6 +28,8 @@ data:
   sampling: episodes
 
 trainer:
+  # speed options the study runs with (seed-reproducible at a fixed thread count; see README)
+  fused_optimizer: true   # AdamW's fused kernel: the optimizer step ~3x cheaper
   budget: epochs
   epochs: 800
   # ACT validates after every epoch: every method gets the same number of best-val chances
@@ -38,6 +40,7 @@ trainer:
   enable_progress_bar: false
 
 eval:
+  envs: 8                 # 8 trials in lock-step, one batched policy call per camera step
   checkpoint: best_val
   trials: 3               # 8 objects x 3 placements: spend on seeds, not trials
   max_seconds: 30

@@ -26,6 +26,8 @@ data:
   sampling: frames
 
 trainer:
+  # speed options the study runs with (seed-reproducible at a fixed thread count; see README)
+  fused_optimizer: true   # AdamW's fused kernel: the optimizer step ~3x cheaper
   budget: steps
   max_steps: 4000
   val_check_interval: 1000
@@ -33,6 +35,7 @@ trainer:
   enable_progress_bar: false
 
 eval:
+  envs: 8                 # 8 trials in lock-step, one batched policy call per camera step
   checkpoint: last
   curve_steps: [2000, 4000]
   trials: 3               # 8 objects x 3 placements: spend on seeds, not trials

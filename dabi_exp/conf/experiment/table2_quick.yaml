@@ -19,6 +19,8 @@ model:
     lr: 2.0e-4
 
 trainer:
+  # speed options the study runs with (seed-reproducible at a fixed thread count; see README)
+  fused_optimizer: true   # AdamW's fused kernel: the optimizer step ~3x cheaper
   max_steps: 8000
   val_check_interval: 2000
 
@@ -27,6 +29,7 @@ data:
   val_fraction: 0.0
 
 eval:
+  envs: 8                 # 8 trials in lock-step, one batched policy call per camera step
   trials: 5
   max_seconds: 30
   # end a trial whose stages have not advanced for this long (a stuck policy never recovers)
