@@ -39,8 +39,8 @@ def job_dirs(source: Path) -> list[Path]:
 
 
 def archive_jobs(source: Path, dest: Path) -> list[ArchivedJob]:
-    """Copy the kept files of every job under ``source`` (a sweep or run dir) into
-    ``dest/<job name>/``, replacing an earlier copy of the same job. Jobs without any kept file
+    """Copy the kept files of every job under ``source`` into ``dest/<job name>/`` (a sweep dir)
+    or into ``dest`` itself (a run dir), replacing an earlier copy of the same job. Jobs without any kept file
     are skipped (never started); a job that failed keeps its config, so the table names it."""
     source, dest = Path(source), Path(dest)
     if not source.is_dir():
@@ -54,7 +54,7 @@ def archive_jobs(source: Path, dest: Path) -> list[ArchivedJob]:
         files = sorted({f for pattern in KEPT for f in job.glob(pattern) if f.is_file()})
         if not files:
             continue
-        target = dest / job.relative_to(source) if job != source else dest / job.name
+        target = dest / job.relative_to(source) if job != source else dest
         with atomic_directory(target, replace=True) as tmp:
             for f in files:
                 rel = f.relative_to(job)

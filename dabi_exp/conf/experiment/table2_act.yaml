@@ -6,7 +6,7 @@
 # CAVEAT, in every table of it: best_val selects on validation copies that are time-shifted
 # near-copies of the training copies (the same 5 demonstrations), not on held-out demonstrations.
 #   python -m dabi_exp.train -m experiment=table2_act seed=0,1,2,3,4,5
-# Sizes: see docs/protocols.md (measured with threads=1; 6 seeds x 6 methods in ~2 h on 2 cores).
+# Sizes and their measured cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: ~30 min per seed).
 defaults:
   - override /model: bi_act_small
   - override /trainer: cpu

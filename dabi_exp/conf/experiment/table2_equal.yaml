@@ -5,7 +5,7 @@
 # (eval.curve_steps), so the budget curve -- success against optimizer steps -- costs one training
 # run per method and seed. Each run records its steps and the epochs they amount to.
 #   python -m dabi_exp.train -m experiment=table2_equal seed=0,1,2,3,4,5
-# Sizes: see docs/protocols.md (measured with threads=1; 6 seeds x 6 methods in ~2 h on 2 cores).
+# Sizes and their measured cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: ~45 min per seed).
 defaults:
   - override /model: bi_act_small
   - override /trainer: cpu

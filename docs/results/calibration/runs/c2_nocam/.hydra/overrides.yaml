@@ -1,0 +1,8 @@
+- experiment=table2_equal
+- augment=downsample
+- eval.curve_steps=[]
+- source.scene.cabinet_jitter=0.005
+- source.camera.latency_s=0.0
+- source.camera.jitter_s=0.0
+- eval.envs=8
+- threads=1

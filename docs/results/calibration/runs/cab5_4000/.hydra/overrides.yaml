@@ -1,0 +1,6 @@
+- experiment=table2_equal
+- augment=downsample
+- eval.curve_steps=[]
+- source.scene.cabinet_jitter=0.005
+- eval.envs=8
+- threads=1

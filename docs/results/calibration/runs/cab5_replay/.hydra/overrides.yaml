@@ -1,0 +1,5 @@
+- experiment=table2_equal
+- augment=replay
+- source.scene.cabinet_jitter=0.005
+- eval.envs=8
+- threads=1

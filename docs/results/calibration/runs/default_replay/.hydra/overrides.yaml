@@ -1,0 +1,4 @@
+- experiment=table2_equal
+- augment=replay
+- eval.envs=8
+- threads=1

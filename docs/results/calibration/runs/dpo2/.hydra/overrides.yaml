@@ -1,0 +1,6 @@
+- experiment=table2_equal
+- augment=downsample
+- eval.curve_steps=[]
+- source.demos_per_object=2
+- eval.envs=8
+- threads=1

@@ -1,0 +1,6 @@
+- experiment=table2_equal
+- augment=downsample
+- eval.curve_steps=[]
+- trainer.max_steps=8000
+- eval.envs=8
+- threads=1

@@ -1,0 +1,6 @@
+- experiment=table2_equal
+- augment=replay
+- source.scene.cabinet_jitter=0.01
+- source.scene.object_jitter=0.015
+- eval.envs=8
+- threads=1
