@@ -1,0 +1,72 @@
+"""scripts/run_study.py: seed by seed, each seed archived and costed, tables re-made from the
+archive, finished seeds skipped on a rerun (the sweep itself is replaced by hand-made jobs)."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+from pathlib import Path
+
+from test_report_helpers import make_job, results
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "run_study.py"
+
+
+def load_script():
+    spec = importlib.util.spec_from_file_location("run_study", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_seeds_are_archived_costed_tabled_and_skipped_when_done(tmp_path):
+    rs = load_script()
+    calls = []
+
+    def fake_sweep(protocol, seed, sweep_dir, overrides):
+        calls.append((protocol, seed, tuple(overrides)))
+        for i, (method, reached) in enumerate([("downsample", [0, 5]), ("dabi", [5, 5])]):
+            job = make_job(sweep_dir, f"{method}_s{seed}_{i}", [f"augment={method}", f"seed={seed}"],
+                           results(method, seed, {"foam_ball": reached}))
+            (job / "checkpoints").mkdir(exist_ok=True)
+            (job / "checkpoints" / "last.ckpt").write_bytes(b"\0" * 64)
+        return 0, 12.0, 20.0
+
+    rs.run_seed = fake_sweep
+    out, sweeps = tmp_path / "study", tmp_path / "sweeps"
+    assert rs.main(["table2_x", "--seeds", "0", "1", "--out", str(out), "--sweeps", str(sweeps),
+                    "--set", "a=1"]) == 0
+    assert calls == [("table2_x", 0, ("a=1",)), ("table2_x", 1, ("a=1",))]
+    with open(out / "table2_x" / "cost.csv", newline="") as f:
+        cost = list(csv.DictReader(f))
+    assert [(r["seed"], r["jobs"], r["tabled"], r["returncode"]) for r in cost] == \
+        [("0", "2", "2", "0"), ("1", "2", "2", "0")]
+    study = out / "table2_x"
+    assert (study / "runs" / "seed1" / "dabi_s1_1" / "eval" / "results.json").is_file()
+    assert not list(study.rglob("*.ckpt"))
+    summary = (study / "summary.csv").read_text()
+    assert "dabi" in summary and "downsample" in summary
+    # a rerun skips both seeds; --force reruns the one asked for
+    rs.main(["table2_x", "--seeds", "0", "1", "--out", str(out), "--sweeps", str(sweeps)])
+    assert len(calls) == 2
+    rs.main(["table2_x", "--seeds", "1", "--out", str(out), "--sweeps", str(sweeps), "--force"])
+    assert len(calls) == 3 and calls[-1][1] == 1
+
+
+def test_a_failed_seed_is_recorded_and_not_skipped(tmp_path):
+    rs = load_script()
+    calls = []
+
+    def failing(protocol, seed, sweep_dir, overrides):
+        calls.append(seed)
+        make_job(sweep_dir, f"dabi_s{seed}_0", ["augment=dabi", f"seed={seed}"])  # no results
+        return 1, 5.0, 5.0
+
+    rs.run_seed = failing
+    args = ["table2_x", "--seeds", "0", "--out", str(tmp_path / "o"), "--sweeps", str(tmp_path / "s")]
+    rs.main(args)
+    rs.main(args)
+    assert calls == [0, 0]
+    with open(tmp_path / "o" / "table2_x" / "cost.csv", newline="") as f:
+        (row,) = list(csv.DictReader(f))
+    assert (row["returncode"], row["tabled"]) == ("1", "0")
