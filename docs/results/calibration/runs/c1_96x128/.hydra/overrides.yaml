@@ -1,0 +1,12 @@
+- experiment=table2_equal
+- augment=downsample
+- eval.curve_steps=[]
+- source.scene.cabinet_jitter=0.005
+- source.operator.speed_range=[1.0,1.0]
+- source.operator.path_noise=0.0
+- source.operator.pause_prob=0.0
+- source.operator.correction_prob=0.0
+- source.image.height=96
+- source.image.width=128
+- eval.envs=8
+- threads=1

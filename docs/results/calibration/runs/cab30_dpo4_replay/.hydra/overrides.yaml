@@ -1,0 +1,11 @@
+- experiment=table2_equal
+- augment=replay
+- source.scene.cabinet_jitter=0.03
+- source.scene.object_jitter=0.01
+- source.operator.speed_range=[1.0,1.0]
+- source.operator.path_noise=0.0
+- source.operator.pause_prob=0.0
+- source.operator.correction_prob=0.0
+- source.demos_per_object=4
+- eval.envs=8
+- threads=1
