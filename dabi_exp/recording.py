@@ -107,12 +107,12 @@ def write_dataset_info(
     return path
 
 
-def _plain(value: Any) -> Any:
-    """numpy scalars/arrays and tuples -> plain YAML-safe Python values."""
+def plain_values(value: Any) -> Any:
+    """numpy scalars/arrays and tuples -> plain YAML- and JSON-safe Python values."""
     if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): plain_values(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [plain_values(v) for v in value]
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):
@@ -132,7 +132,7 @@ def save_episode(episode: Episode, path: str | Path, image_format: str = "png") 
         raise ValueError(f"save_episode: image_format must be 'png', 'jpg' or 'mp4', got {image_format!r}")
     _check_arrays(episode, where=str(path))
     with atomic_directory(path, replace=True) as tmp:
-        meta = _plain(dict(episode.meta))
+        meta = plain_values(dict(episode.meta))
         (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
         table = np.column_stack(
             [episode.robot_t.astype(np.float64), episode.leader.astype(np.float64),

@@ -20,6 +20,8 @@ import json
 
 import numpy as np
 
+from dabi_exp.recording import plain_values
+
 CODEBASE_VERSION = "v3.0"
 CHUNKS_SIZE = 1000  # files per chunk directory
 DATA_FILES_SIZE_IN_MB = 100
@@ -86,18 +88,7 @@ def merge_stats(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
 
 
 def to_json(obj) -> str:
-    def plain(o):
-        if isinstance(o, dict):
-            return {k: plain(v) for k, v in o.items()}
-        if isinstance(o, (list, tuple)):
-            return [plain(v) for v in o]
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-        if isinstance(o, np.generic):
-            return o.item()
-        return o
-
-    return json.dumps(plain(obj), indent=4)
+    return json.dumps(plain_values(obj), indent=4)
 
 
 def tasks_table(tasks: list[str]):
