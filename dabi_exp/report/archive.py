@@ -14,11 +14,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dabi_exp.atomic_io import atomic_directory, atomic_write_bytes
-from dabi_exp.report.discovery import JOB_ERROR_NAME, find_job_dirs, is_job_dir
+from dabi_exp.report.discovery import JOB_ERROR_NAME, find_job_dirs, is_run_dir
+from dabi_exp.results import RESULTS_RELPATH
 
 # What a job dir keeps in the archive (relative paths; globs allowed). Everything the table app
 # reads, and what says how the run was made.
-KEPT = ("eval/results.json", "eval/step_*/results.json", "training.json", "config_resolved.yaml",
+KEPT = (RESULTS_RELPATH.as_posix(), "eval/step_*/results.json", "training.json", "config_resolved.yaml",
         ".hydra/overrides.yaml", JOB_ERROR_NAME)
 
 
@@ -31,9 +32,9 @@ class ArchivedJob:
 
 
 def job_dirs(source: Path) -> list[Path]:
-    """The job dirs of a sweep dir, or ``[source]`` for a run dir."""
+    """The job dirs of a sweep dir, or ``[source]`` for a run dir (as the table app reads them)."""
     source = Path(source)
-    if is_job_dir(source):
+    if is_run_dir(source):
         return [source]
     return find_job_dirs(source)
 
@@ -60,5 +61,5 @@ def archive_jobs(source: Path, dest: Path) -> list[ArchivedJob]:
                 rel = f.relative_to(job)
                 (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
                 shutil.copy2(f, tmp / rel)
-        out.append(ArchivedJob(job, target, len(files), (job / "eval" / "results.json").is_file()))
+        out.append(ArchivedJob(job, target, len(files), job / RESULTS_RELPATH in files))
     return out

@@ -44,6 +44,11 @@ def is_job_dir(path: Path) -> bool:
     )
 
 
+def is_run_dir(path: Path) -> bool:
+    """A single run's dir, not a sweep dir (a sweep dir holds ``multirun.yaml``)."""
+    return is_job_dir(path) and not (path / "multirun.yaml").is_file()
+
+
 def find_job_dirs(sweep: Path) -> list[Path]:
     found: list[Path] = []
 
@@ -191,7 +196,7 @@ def find_runs(dirs: Iterable) -> tuple[list[Run], list[str]]:
                 else:
                     runs.append(Run(d, d.parent, data["method"], data["seed"], data))
             continue
-        if is_job_dir(d) and not (d / "multirun.yaml").is_file():
+        if is_run_dir(d):
             _load_job(d, d, runs, problems, seen)
             continue
         jobs = find_job_dirs(d)
