@@ -127,7 +127,30 @@ def test_optimizer_has_backbone_group():
     ({"backbone": {"name": "resnet18", "weights": "/no/such/file.pth"}}, "model.backbone.weights"),
     ({"backbone": {"name": "resnet18", "weights": "https://x/y.pth"}}, "model.backbone.weights"),
     ({"chunck_size": 3}, "model.chunck_size"),
+    ({"state_noise": -0.1}, "model.state_noise"),
 ])
 def test_config_validation_names_key(override, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
         BiActConfig.from_cfg(tiny(**override))
+
+
+def test_state_noise_only_in_training_and_off_by_default():
+    b = batch()
+    torch.manual_seed(0)
+    plain = BiActLightningModule(tiny(), CAMS, (32, 48))
+    torch.manual_seed(0)
+    noisy = BiActLightningModule(tiny(state_noise=0.5), CAMS, (32, 48))
+    assert BiActConfig.from_cfg(tiny()).state_noise == 0.0
+    # evaluation (z = mu, no dropout): the noise is not applied, the two modules agree exactly
+    plain.eval(), noisy.eval()
+    torch.testing.assert_close(plain.compute_loss(b)["loss"], noisy.compute_loss(b)["loss"])
+    # training: same RNG state before each call, only the noisy module sees another state
+    plain.train(), noisy.train()
+    torch.manual_seed(1)
+    a = plain.compute_loss(b)["loss"]
+    torch.manual_seed(1)
+    a_again = plain.compute_loss(b)["loss"]
+    torch.manual_seed(1)
+    n = noisy.compute_loss(b)["loss"]
+    torch.testing.assert_close(a, a_again)
+    assert not torch.allclose(a, n)

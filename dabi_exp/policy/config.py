@@ -36,6 +36,9 @@ class BiActConfig:
     style_enc_layers: int = 4  # CVAE style encoder depth (ACT: same as enc_layers)
     nheads: int = 8
     dropout: float = 0.1
+    # std of Gaussian noise added to the normalised follower state while training (0 = off): makes
+    # the state an unreliable guide to which demo is being followed, so the cameras must say it
+    state_noise: float = 0.0
     latent_dim: int = 32
     state_dim: int = 15
     action_dim: int = 15
@@ -98,6 +101,7 @@ class BiActConfig:
         need(_is_num(self.weight_decay) and self.weight_decay >= 0, "weight_decay", "must be >= 0")
         need(_is_num(self.kl_weight) and self.kl_weight >= 0, "kl_weight", "must be >= 0")
         need(_is_num(self.dropout) and 0 <= self.dropout < 1, "dropout", "must be in [0, 1)")
+        need(_is_num(self.state_noise) and self.state_noise >= 0, "state_noise", "must be >= 0")
         need(self.backbone.name in BACKBONES, "backbone.name", f"must be one of {list(BACKBONES)}")
         need(_is_num(self.backbone.lr) and self.backbone.lr >= 0, "backbone.lr", "must be >= 0")
         if self.backbone.name == "small_cnn":

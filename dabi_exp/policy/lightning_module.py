@@ -64,6 +64,8 @@ class BiActLightningModule(PolicyModule):
     # -- loss -------------------------------------------------------------------------------
     def compute_loss(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         state = self.normalizer.normalize_state(batch["state"].float())
+        if self.training and self.cfg.state_noise > 0:  # no draw when off: defaults stay bit-identical
+            state = state + self.cfg.state_noise * torch.randn_like(state)
         actions = self.normalizer.normalize_action(batch["actions"].float())
         is_pad = batch["is_pad"].bool()
         pred, mu, logvar = self.model(batch["images"], state, actions, is_pad)

@@ -15,6 +15,7 @@ dec_layers: 1             # [ACT] ACT configured 7 but its code used only the fi
 style_enc_layers: 4       # [ACT] CVAE style-encoder depth = enc_layers
 nheads: 8                 # [ACT]
 dropout: 0.1              # [ACT]
+state_noise: 0.0         # std of noise on the normalised state input while training (0 = off, as ACT)
 latent_dim: 32            # [ACT]
 state_dim: 15             # [Bi-ACT] follower [angle x5, velocity x5, torque x5]
 action_dim: 15            # [Bi-ACT] leader, same layout

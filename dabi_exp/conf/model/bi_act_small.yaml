@@ -16,6 +16,7 @@ dec_layers: 1
 style_enc_layers: 2
 nheads: 8
 dropout: 0.1
+state_noise: 0.0         # std of noise on the normalised state input while training (0 = off, as ACT)
 latent_dim: 32
 state_dim: 15
 action_dim: 15
