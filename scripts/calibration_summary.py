@@ -1,5 +1,7 @@
-"""Print one row per calibration run: its overrides, the optimizer steps, and per-stage success on
-the evaluation set (the cumulative stages of Table II, pooled over the run's trials).
+"""Print one row per calibration run and evaluated checkpoint: its overrides, the optimizer steps,
+and per-stage success on the evaluation set (the cumulative stages of Table II, pooled over the
+run's trials). A run evaluated at earlier step counts too (``eval.curve_steps``) gets a row per
+step count, named ``run@steps``.
 
     python scripts/calibration_summary.py docs/results/calibration/runs
 
@@ -25,16 +27,22 @@ from dabi_exp.results import load_results  # noqa: E402
 COMMON = ("experiment=", "eval.envs=", "threads=", "eval.curve_steps=", "hydra.")
 
 
+def _steps(suffix: str) -> int:
+    return int(suffix[1:]) if suffix[1:].isdigit() else 0
+
+
 def rows(runs: Path) -> list[dict]:
     out = []
-    for res in sorted(runs.glob("*/eval/results.json")):
-        job = res.parent.parent
+    found = [(res, res.parent.parent, "") for res in runs.glob("*/eval/results.json")]
+    found += [(res, res.parents[2], "@" + res.parent.name.removeprefix("step_"))
+              for res in runs.glob("*/eval/step_*/results.json")]
+    for res, job, suffix in sorted(found, key=lambda f: (f[1].name, f[2] != "", _steps(f[2]))):
         data = load_results(res)
         stages = data.get("stages") or ["open", "pick", "move", "place", "close"]
         trials = [t for o in data["objects"] for t in o["trials"]]
         over = yaml.safe_load((job / ".hydra" / "overrides.yaml").read_text()) \
             if (job / ".hydra" / "overrides.yaml").is_file() else []
-        out.append({"run": job.name, "method": data["method"], "steps": data.get("steps"),
+        out.append({"run": job.name + suffix, "method": data["method"], "steps": data.get("steps"),
                     "trials": len(trials),
                     "success": {s: 100.0 * sum(bool(t["stages"][s]) for t in trials) / max(len(trials), 1)
                                 for s in stages},

@@ -1,0 +1,7 @@
+- experiment=table2_equal
+- eval.envs=8
+- threads=1
+- eval.curve_steps=[8000,16000]
+- trainer.max_steps=32000
+- augment=downsample
+- source.demos_per_object=8
