@@ -4,10 +4,11 @@
 # ACT's EpisodicDataset (one random frame per copy per epoch, last partial batch kept), a budget in
 # epochs (so 10 copies get ~10x the optimizer steps of one), and the best-validation checkpoint.
 # CAVEAT, in every table of it: best_val selects on validation copies that are time-shifted
-# near-copies of the training copies (the same 5 demonstrations), not on held-out demonstrations.
+# near-copies of the training copies (the same 40 demonstrations), not on held-out demonstrations.
 #   python -m dabi_exp.train -m experiment=table2_act seed=0,1,2,3,4,5
-# Sizes and their measured cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: ~30 min per seed).
+# Sizes and their measured cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: ~1.5 h per seed).
 defaults:
+  - override /source: sim_study      # the calibrated sim: docs/results/calibration/README.md
   - override /model: bi_act_small
   - override /trainer: cpu
   - override /schedule: constant     # ACT: constant learning rate, no EMA
@@ -31,7 +32,9 @@ trainer:
   # speed options the study runs with (seed-reproducible at a fixed thread count; see README)
   fused_optimizer: true   # AdamW's fused kernel: the optimizer step ~3x cheaper
   budget: epochs
-  epochs: 800
+  # 40 demos: the 10-copy methods train 320 copies, 40 steps an epoch, 16000 steps (table2_equal's
+  # budget); downsample's 32 copies get a tenth of that, as ACT's code would give them
+  epochs: 400
   # ACT validates after every epoch: every method gets the same number of best-val chances
   val_check_interval: null
   check_val_every_n_epoch: 1

@@ -5,11 +5,12 @@
 # (eval.curve_steps), so the budget curve -- success against optimizer steps -- costs one training
 # run per method and seed. Each run records its steps and the epochs they amount to.
 #   python -m dabi_exp.train -m experiment=table2_equal seed=0,1,2,3,4,5
-# Sizes and their measured cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: ~45 min per seed).
+# Sizes and their measured cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: ~1.8 h per seed).
 defaults:
+  - override /source: sim_study      # the calibrated sim: docs/results/calibration/README.md
   - override /model: bi_act_small
   - override /trainer: cpu
-  - override /schedule: constant
+  - override /schedule: warmup_cosine
   - override /hydra/launcher: local
 
 source:
@@ -29,7 +30,7 @@ trainer:
   # speed options the study runs with (seed-reproducible at a fixed thread count; see README)
   fused_optimizer: true   # AdamW's fused kernel: the optimizer step ~3x cheaper
   budget: steps
-  max_steps: 4000
+  max_steps: 16000         # from the calibration: fewer steps do not pick a displaced object
   val_check_interval: 1000
   log_every_n_steps: 10
   enable_progress_bar: false
@@ -37,7 +38,7 @@ trainer:
 eval:
   envs: 8                 # 8 trials in lock-step, one batched policy call per camera step
   checkpoint: last
-  curve_steps: [2000, 4000]
+  curve_steps: [8000, 16000]
   trials: 3               # 8 objects x 3 placements: spend on seeds, not trials
   max_seconds: 30
   stall_seconds: 15

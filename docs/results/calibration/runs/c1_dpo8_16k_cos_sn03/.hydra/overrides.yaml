@@ -1,0 +1,14 @@
+- experiment=table2_equal
+- eval.envs=8
+- threads=1
+- eval.curve_steps=[]
+- trainer.max_steps=16000
+- schedule=warmup_cosine
+- model.state_noise=0.3
+- augment=downsample
+- source.scene.cabinet_jitter=0.005
+- source.operator.speed_range=[1.0,1.0]
+- source.operator.path_noise=0.0
+- source.operator.pause_prob=0.0
+- source.operator.correction_prob=0.0
+- source.demos_per_object=8
