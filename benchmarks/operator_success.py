@@ -1,10 +1,11 @@
 """Scripted-operator success per object and stage (no cameras), over N seeds.
 
     OMP_NUM_THREADS=1 nice python benchmarks/operator_success.py [--seeds 10] [--objects foam_ball,...]
-        [--fixed] [--range-scale 1.2]
+        [--fixed | --source sim_study] [--range-scale 1.2]
 
 The operator plans from the true poses (cabinet, drawer, object) of each seed's placement.
-``--fixed`` runs the scene before placement variation (conf/source/sim_fixed.yaml);
+``--fixed`` runs the scene before placement variation (conf/source/sim_fixed.yaml), ``--source``
+any source choice that extends the sim (e.g. sim_study, the calibrated sim the study runs on);
 ``--range-scale`` widens the placement jitter ranges as evaluation does (eval.placement_range).
 """
 
@@ -28,13 +29,19 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--objects", default=",".join(ALL_OBJECTS))
     ap.add_argument("--fixed", action="store_true", help="the scene before placement variation")
+    ap.add_argument("--source", default="sim", help="a source choice extending sim.yaml (conf/source/<name>.yaml)")
     ap.add_argument("--range-scale", type=float, default=1.0, help="widen placement jitter ranges")
     args = ap.parse_args()
     cfg = OmegaConf.load(CONF_DIR / "source" / "sim.yaml")
-    if args.fixed:
-        fixed = OmegaConf.load(CONF_DIR / "source" / "sim_fixed.yaml")
-        fixed.pop("defaults")
-        cfg = OmegaConf.merge(cfg, fixed)
+    choice = "sim_fixed" if args.fixed else args.source
+    if choice != "sim":
+        path = CONF_DIR / "source" / f"{choice}.yaml"
+        if not path.is_file():
+            ap.error(f"--source {choice}: no {path}")
+        variant = OmegaConf.load(path)
+        if list(variant.pop("defaults", [])) != ["sim", "_self_"]:
+            ap.error(f"--source {choice}: {path} does not extend sim.yaml")
+        cfg = OmegaConf.merge(cfg, variant)
     cfg.scene.object_jitter = float(cfg.scene.object_jitter) * args.range_scale
     cfg.scene.cabinet_jitter = float(cfg.scene.cabinet_jitter) * args.range_scale
     print(f"scene: cabinet_jitter ±{cfg.scene.cabinet_jitter:.3f} m, object_jitter ±{cfg.scene.object_jitter:.3f} m, "
