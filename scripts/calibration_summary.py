@@ -21,7 +21,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dabi_exp.results import load_results  # noqa: E402
+from dabi_exp.results import RESULTS_RELPATH, load_results, result_stages  # noqa: E402
 
 # overrides every calibration run shares, left out of the printed row
 COMMON = ("experiment=", "eval.envs=", "threads=", "eval.curve_steps=", "hydra.")
@@ -33,12 +33,12 @@ def _steps(suffix: str) -> int:
 
 def rows(runs: Path) -> list[dict]:
     out = []
-    found = [(res, res.parent.parent, "") for res in runs.glob("*/eval/results.json")]
+    found = [(res, res.parent.parent, "") for res in runs.glob(f"*/{RESULTS_RELPATH.as_posix()}")]
     found += [(res, res.parents[2], "@" + res.parent.name.removeprefix("step_"))
               for res in runs.glob("*/eval/step_*/results.json")]
     for res, job, suffix in sorted(found, key=lambda f: (f[1].name, f[2] != "", _steps(f[2]))):
         data = load_results(res)
-        stages = data.get("stages") or ["open", "pick", "move", "place", "close"]
+        stages = result_stages(data, where=str(res))
         trials = [t for o in data["objects"] for t in o["trials"]]
         over = yaml.safe_load((job / ".hydra" / "overrides.yaml").read_text()) \
             if (job / ".hydra" / "overrides.yaml").is_file() else []
