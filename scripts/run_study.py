@@ -8,6 +8,11 @@ training records, configs; no checkpoints or frames), the seed's wall and CPU ti
 ``comparisons.csv``, ``table2.*`` and the plots in ``<out>/<name>/`` from the archive alone. A seed
 already in cost.csv with every job tabled is skipped, so the command can be stopped and rerun.
 
+A seed can also be run in parts, to fit a session: ``--methods downsample forward`` runs only the
+first methods of the protocol's sweep (a prefix, in its order, so every job lands in the dir the
+whole sweep gives it). The whole seed run afterwards skips those finished jobs and runs the rest;
+each part's wall and CPU time is a row of cost.csv, and a seed's cost is the sum of its rows.
+
     python scripts/run_study.py table2_act --seeds 0 1 2 3 4 5
     python scripts/run_study.py table2_equal --seeds 0 1 2 3 4 5
     python scripts/run_study.py table2_equal --name timing_drop10 --seeds 0 1 2 \\
@@ -35,7 +40,8 @@ sys.path.insert(0, str(ROOT))
 from dabi_exp.atomic_io import atomic_write_text  # noqa: E402
 from dabi_exp.report.archive import archive_jobs  # noqa: E402
 
-COST_FIELDS = ["seed", "jobs", "tabled", "wall_s", "cpu_s", "returncode", "finished_utc", "overrides"]
+COST_FIELDS = ["seed", "part", "jobs", "tabled", "wall_s", "cpu_s", "returncode", "finished_utc", "overrides"]
+WHOLE = "all"  # the part name of a run of the seed's whole sweep
 
 
 def read_cost(path: Path) -> list[dict]:
@@ -49,8 +55,8 @@ def write_cost(path: Path, rows: list[dict]) -> None:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COST_FIELDS)
     w.writeheader()
-    for row in sorted(rows, key=lambda r: int(r["seed"])):
-        w.writerow({k: row.get(k, "") for k in COST_FIELDS})
+    for row in sorted(rows, key=lambda r: (int(r["seed"]), (r.get("part") or WHOLE) == WHOLE)):
+        w.writerow({k: row.get(k, "") for k in COST_FIELDS} | {"part": row.get("part") or WHOLE})
     atomic_write_text(path, buf.getvalue())
 
 
@@ -68,6 +74,29 @@ def run_seed(protocol: str, seed: int, sweep_dir: Path, overrides: list[str]) ->
     return rc, time.perf_counter() - wall0, children_cpu() - cpu0
 
 
+def sweep_methods(protocol: str, overrides: list[str]) -> list[str]:
+    """The methods (``hydra.sweeper.params.augment``) the protocol sweeps, in order, with the
+    ``--set`` overrides applied."""
+    from hydra import compose, initialize_config_module
+
+    with initialize_config_module("dabi_exp.conf", version_base="1.3"):
+        cfg = compose("config", overrides=[f"experiment={protocol}", *overrides], return_hydra_config=True)
+    params = cfg.hydra.sweeper.get("params") or {}
+    if "augment" not in params:
+        raise SystemExit(f"--methods: experiment={protocol} sweeps no augment (hydra.sweeper.params.augment)")
+    return [m.strip() for m in str(params["augment"]).split(",")]
+
+
+def part_overrides(protocol: str, methods: list[str], overrides: list[str]) -> list[str]:
+    """The overrides that run only ``methods``, which must open the protocol's method list."""
+    swept = sweep_methods(protocol, overrides)
+    if methods != swept[:len(methods)]:
+        raise SystemExit(f"--methods {' '.join(methods)}: a part must be the first methods of the sweep "
+                         f"in its order ({', '.join(swept)}), so its jobs land where the whole seed's do")
+    kept = [o for o in overrides if not o.startswith("hydra.sweeper.params.augment=")]
+    return [*kept, "hydra.sweeper.params.augment=" + ",".join(methods)]
+
+
 def make_tables(runs_dir: Path, out_dir: Path) -> int:
     return subprocess.call([sys.executable, "-m", "dabi_exp.table", str(runs_dir), "--out", str(out_dir)],
                            cwd=str(ROOT), stdout=subprocess.DEVNULL)
@@ -83,25 +112,31 @@ def main(argv: list[str] | None = None) -> int:
                     help="where the sweeps (with checkpoints) run")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="extra Hydra overrides")
     ap.add_argument("--force", action="store_true", help="rerun seeds already archived")
+    ap.add_argument("--methods", nargs="+", default=None,
+                    help="run only these first methods of the sweep (a part of each seed)")
     args = ap.parse_args(argv)
     name = args.name or args.protocol
     study = args.out / name
     runs = study / "runs"
     cost_path = study / "cost.csv"
+    part = " ".join(args.methods) if args.methods else WHOLE
+    overrides = part_overrides(args.protocol, args.methods, args.set) if args.methods else args.set
     for seed in args.seeds:
         rows = read_cost(cost_path)
         done = [r for r in rows if int(r["seed"]) == seed and r["returncode"] == "0"
-                and r["jobs"] == r["tabled"]]
+                and r["jobs"] == r["tabled"] and (r.get("part") or WHOLE) in (WHOLE, part)]
         if done and not args.force:
             print(f"seed {seed}: archived already ({cost_path}); --force reruns it")
             continue
         sweep_dir = (args.sweeps / name / f"seed{seed}").resolve()
-        rc, wall, cpu = run_seed(args.protocol, seed, sweep_dir, args.set)
+        rc, wall, cpu = run_seed(args.protocol, seed, sweep_dir, overrides)
         jobs = archive_jobs(sweep_dir, runs / f"seed{seed}") if sweep_dir.is_dir() else []
         tabled = sum(j.has_results for j in jobs)
-        rows = [r for r in read_cost(cost_path) if int(r["seed"]) != seed]
-        rows.append({"seed": seed, "jobs": len(jobs), "tabled": tabled, "wall_s": f"{wall:.0f}",
-                     "cpu_s": f"{cpu:.0f}", "returncode": rc,
+        # a rerun of the same part replaces its row; other parts' rows keep their cost
+        rows = [r for r in read_cost(cost_path)
+                if not (int(r["seed"]) == seed and (r.get("part") or WHOLE) == part)]
+        rows.append({"seed": seed, "part": part, "jobs": len(jobs), "tabled": tabled,
+                     "wall_s": f"{wall:.0f}", "cpu_s": f"{cpu:.0f}", "returncode": rc,
                      "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                      "overrides": " ".join(args.set)})
         write_cost(cost_path, rows)
@@ -111,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{cpu / 3600:.2f} CPU h; tables in {study}", flush=True)
     rows = read_cost(cost_path)
     if rows:
-        print(f"{name}: {len(rows)} seed(s), {sum(float(r['wall_s']) for r in rows) / 3600:.2f} h wall, "
+        print(f"{name}: {len({r['seed'] for r in rows})} seed(s), {sum(float(r['wall_s']) for r in rows) / 3600:.2f} h wall, "
               f"{sum(float(r['cpu_s']) for r in rows) / 3600:.2f} CPU h ({cost_path})")
     return 0
 

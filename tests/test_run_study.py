@@ -70,3 +70,40 @@ def test_a_failed_seed_is_recorded_and_not_skipped(tmp_path):
     with open(tmp_path / "o" / "table2_x" / "cost.csv", newline="") as f:
         (row,) = list(csv.DictReader(f))
     assert (row["returncode"], row["tabled"]) == ("1", "0")
+
+
+def test_a_seed_in_parts_costs_each_part_and_the_whole_run_skips_none_of_its_own(tmp_path):
+    rs = load_script()
+    calls = []
+
+    def fake_sweep(protocol, seed, sweep_dir, overrides):
+        calls.append(tuple(overrides))
+        methods = [o.split("=", 1)[1] for o in overrides if o.startswith("hydra.sweeper.params.augment=")]
+        chosen = methods[0].split(",") if methods else ["downsample", "forward", "dabi"]
+        for i, method in enumerate(chosen):
+            make_job(sweep_dir, f"{method}_s{seed}_{i}", [f"augment={method}", f"seed={seed}"],
+                     results(method, seed, {"foam_ball": [5, 5]}))
+        return 0, 10.0 * len(chosen), 20.0 * len(chosen)
+
+    rs.run_seed = fake_sweep
+    rs.sweep_methods = lambda protocol, overrides: ["downsample", "forward", "dabi"]
+    args = ["table2_x", "--seeds", "0", "--out", str(tmp_path / "o"), "--sweeps", str(tmp_path / "s")]
+    # a part must open the sweep's method list, in order
+    try:
+        rs.main([*args, "--methods", "forward"])
+    except SystemExit as e:
+        assert "first methods of the sweep" in str(e)
+    else:
+        raise AssertionError("a part that skips downsample was accepted")
+    assert rs.main([*args, "--methods", "downsample", "forward"]) == 0
+    assert calls == [("hydra.sweeper.params.augment=downsample,forward",)]
+    rs.main([*args, "--methods", "downsample", "forward"])  # done: skipped
+    assert len(calls) == 1
+    rs.main(args)  # the whole seed still runs (its sweep skips the finished jobs)
+    assert calls[-1] == ()
+    with open(tmp_path / "o" / "table2_x" / "cost.csv", newline="") as f:
+        cost = list(csv.DictReader(f))
+    assert [(r["part"], r["wall_s"], r["cpu_s"], r["jobs"]) for r in cost] == \
+        [("downsample forward", "20", "40", "2"), ("all", "30", "60", "3")]
+    rs.main(args)
+    assert len(calls) == 2
