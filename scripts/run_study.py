@@ -16,7 +16,9 @@ each part's wall and CPU time is a row of cost.csv, and a seed's cost is the sum
     python scripts/run_study.py table2_act --seeds 0 1 2 3 4 5
     python scripts/run_study.py table2_equal --seeds 0 1 2 3 4 5
     python scripts/run_study.py table2_equal --name timing_drop10 --seeds 0 1 2 \\
-        --set source.camera.drop_prob=0.1 'hydra.sweeper.params.augment=downsample,forward,dabi,nearest'
+        --set source.camera.drop_prob=0.1 "hydra.sweeper.params.augment='nearest,replay'"
+
+(A method list in ``--set`` is quoted inside the override, or Hydra sweeps over it.)
 
 CPU seconds are those of the sweep's processes (``getrusage(RUSAGE_CHILDREN)``), so they count
 every job's work whatever ran in parallel.
@@ -94,7 +96,8 @@ def part_overrides(protocol: str, methods: list[str], overrides: list[str]) -> l
         raise SystemExit(f"--methods {' '.join(methods)}: a part must be the first methods of the sweep "
                          f"in its order ({', '.join(swept)}), so its jobs land where the whole seed's do")
     kept = [o for o in overrides if not o.startswith("hydra.sweeper.params.augment=")]
-    return [*kept, "hydra.sweeper.params.augment=" + ",".join(methods)]
+    # quoted: an unquoted comma list would make Hydra sweep over the sweeper's own setting
+    return [*kept, "hydra.sweeper.params.augment='" + ",".join(methods) + "'"]
 
 
 def make_tables(runs_dir: Path, out_dir: Path) -> int:

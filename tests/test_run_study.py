@@ -79,7 +79,7 @@ def test_a_seed_in_parts_costs_each_part_and_the_whole_run_skips_none_of_its_own
     def fake_sweep(protocol, seed, sweep_dir, overrides):
         calls.append(tuple(overrides))
         methods = [o.split("=", 1)[1] for o in overrides if o.startswith("hydra.sweeper.params.augment=")]
-        chosen = methods[0].split(",") if methods else ["downsample", "forward", "dabi"]
+        chosen = methods[0].strip("'").split(",") if methods else ["downsample", "forward", "dabi"]
         for i, method in enumerate(chosen):
             make_job(sweep_dir, f"{method}_s{seed}_{i}", [f"augment={method}", f"seed={seed}"],
                      results(method, seed, {"foam_ball": [5, 5]}))
@@ -96,7 +96,7 @@ def test_a_seed_in_parts_costs_each_part_and_the_whole_run_skips_none_of_its_own
     else:
         raise AssertionError("a part that skips downsample was accepted")
     assert rs.main([*args, "--methods", "downsample", "forward"]) == 0
-    assert calls == [("hydra.sweeper.params.augment=downsample,forward",)]
+    assert calls == [("hydra.sweeper.params.augment='downsample,forward'",)]
     rs.main([*args, "--methods", "downsample", "forward"])  # done: skipped
     assert len(calls) == 1
     rs.main(args)  # the whole seed still runs (its sweep skips the finished jobs)
