@@ -50,15 +50,18 @@ def read_cost(path: Path) -> list[dict]:
     if not path.is_file():
         return []
     with open(path, newline="", encoding="utf-8") as f:
-        return list(csv.DictReader(f))
+        rows = list(csv.DictReader(f))
+    for row in rows:  # a cost.csv written before parts existed has no part column: whole seeds
+        row["part"] = row.get("part") or WHOLE
+    return rows
 
 
 def write_cost(path: Path, rows: list[dict]) -> None:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COST_FIELDS)
     w.writeheader()
-    for row in sorted(rows, key=lambda r: (int(r["seed"]), (r.get("part") or WHOLE) == WHOLE)):
-        w.writerow({k: row.get(k, "") for k in COST_FIELDS} | {"part": row.get("part") or WHOLE})
+    for row in sorted(rows, key=lambda r: (int(r["seed"]), r["part"] == WHOLE)):
+        w.writerow({k: row.get(k, "") for k in COST_FIELDS})
     atomic_write_text(path, buf.getvalue())
 
 
@@ -127,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     for seed in args.seeds:
         rows = read_cost(cost_path)
         done = [r for r in rows if int(r["seed"]) == seed and r["returncode"] == "0"
-                and r["jobs"] == r["tabled"] and (r.get("part") or WHOLE) in (WHOLE, part)]
+                and r["jobs"] == r["tabled"] and r["part"] in (WHOLE, part)]
         if done and not args.force:
             print(f"seed {seed}: archived already ({cost_path}); --force reruns it")
             continue
@@ -137,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         tabled = sum(j.has_results for j in jobs)
         # a rerun of the same part replaces its row; other parts' rows keep their cost
         rows = [r for r in read_cost(cost_path)
-                if not (int(r["seed"]) == seed and (r.get("part") or WHOLE) == part)]
+                if not (int(r["seed"]) == seed and r["part"] == part)]
         rows.append({"seed": seed, "part": part, "jobs": len(jobs), "tabled": tabled,
                      "wall_s": f"{wall:.0f}", "cpu_s": f"{cpu:.0f}", "returncode": rc,
                      "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),

@@ -7,6 +7,7 @@ import csv
 import importlib.util
 from pathlib import Path
 
+import pytest
 from test_report_helpers import make_job, results
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "run_study.py"
@@ -89,12 +90,9 @@ def test_a_seed_in_parts_costs_each_part_and_the_whole_run_skips_none_of_its_own
     rs.sweep_methods = lambda protocol, overrides: ["downsample", "forward", "dabi"]
     args = ["table2_x", "--seeds", "0", "--out", str(tmp_path / "o"), "--sweeps", str(tmp_path / "s")]
     # a part must open the sweep's method list, in order
-    try:
+    with pytest.raises(SystemExit, match="first methods of the sweep"):
         rs.main([*args, "--methods", "forward"])
-    except SystemExit as e:
-        assert "first methods of the sweep" in str(e)
-    else:
-        raise AssertionError("a part that skips downsample was accepted")
+    assert calls == []
     assert rs.main([*args, "--methods", "downsample", "forward"]) == 0
     assert calls == [("hydra.sweeper.params.augment='downsample,forward'",)]
     rs.main([*args, "--methods", "downsample", "forward"])  # done: skipped
