@@ -6,8 +6,8 @@
 # CAVEAT, in every table of it: best_val selects on validation copies that are time-shifted
 # near-copies of the training copies (the same 40 demonstrations), not on held-out demonstrations.
 #   python -m dabi_exp.train -m experiment=table2_act seed=0,1,2,3,4,5
-# Sizes and their cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: ~1.5 h per seed, estimated
-# from the calibration runs' measured job rates; not yet timed end to end).
+# Sizes and their cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: seed 0 took 94 min and
+# 2.88 CPU h end to end, docs/results/study/table2_act/cost.csv).
 defaults:
   - override /source: sim_study      # the calibrated sim: docs/results/calibration/README.md
   - override /model: bi_act_small
