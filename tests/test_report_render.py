@@ -65,8 +65,8 @@ def test_latex_escapes_and_looks_compilable(tmp_path):
     assert "±" not in tex and "—" not in tex and tex.isascii()
     for line in tex.splitlines():
         if "&" in line and line.rstrip().endswith("\\\\") and "multicolumn" not in line:
-            # 10-col table, 9-col seed summary, 7-col comparisons
-            assert line.count("&") - line.count(r"\&") in (9, 8, 6)
+            # 10-col table, 9-col seed summary, 8-col comparisons
+            assert line.count("&") - line.count(r"\&") in (9, 8, 7)
 
 
 def test_empty_collection_still_renders(tmp_path):
@@ -87,3 +87,25 @@ def test_run_table_for_the_train_app(tmp_path):
     assert "Eye cream" in text and "50 (100)" in text
     assert (job / "table2.csv").is_file()
     assert "nothing_here: does not exist" in run_table(tmp_path / "nothing_here", write_files=False)
+
+
+def test_resolution_note_says_when_the_design_cannot_resolve_a_pair():
+    import math
+
+    from dabi_exp.report.render import resolution_note
+    from dabi_exp.report.seeds import Comparison
+
+    def family(n_seeds, n_pairs):
+        return [Comparison(f"a{i}", f"b{i}", list(range(n_seeds)), 1.0, 0.0, 2.0, 0.5, True)
+                for i in range(n_pairs)]
+
+    six = resolution_note(family(6, 15))
+    assert "15 pairs over at most 6 seeds" in six and "no Holm-adjusted p below 0.469" in six
+    assert "no pair can be called resolved" in six and "at least 10 seeds" in six
+    ten = resolution_note(family(10, 15))
+    assert "below 0.0293; a pair is called resolved at p (Holm) < 0.05." in ten
+    assert "cannot" not in ten and "no pair" not in ten
+    untested = family(0, 3)
+    for c in untested:
+        c.p_value = math.nan
+    assert resolution_note(untested) == "" and resolution_note([]) == ""

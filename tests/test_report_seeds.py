@@ -64,7 +64,10 @@ def test_three_methods_six_seeds_each_ordered_give_the_hand_computed_p(tmp_path)
     assert "the training seed is the unit" in md
     assert "| dabi | Method 3 | 0: 75, 1: 100, 2: 75, 3: 100, 4: 75, 5: 100 | 87.5 |" in md
     assert "Pooled Wilson 95% CI, within-seed" in md and "95% Wilson CI" not in md
-    assert "| forward | dabi | 6 | -37.5 |" in md and "| 0.0312 | 0.0938 |" in md
+    assert "| forward | dabi | 6 | 0 : 6 | -37.5 |" in md and "| 0.0312 | 0.0938 |" in md
+    # 3 pairs over 6 seeds: Holm's floor 3 x 2/64 = 0.094 is above 0.05, so nothing can resolve
+    assert "no Holm-adjusted p below 0.0938: no pair can be called resolved" in md
+    assert "that takes at least 7 seeds" in md
 
 
 def test_seed_total_is_the_mean_over_seeds_not_the_pooled_rate(tmp_path):
@@ -88,6 +91,7 @@ def test_missing_seeds_one_seed_and_no_common_seed(tmp_path):
     fd = pairs[("forward", "dabi")]
     assert fd.seeds == [0, 1, 2] and fd.diff == -75  # only the seeds both have
     assert fd.p_value == pytest.approx(2 / 8)
+    assert (fd.a_higher, fd.b_higher) == (0, 3)  # dabi higher in every common seed
     one = pairs[("downsample", "dabi")]
     assert one.seeds == [0] and one.diff == -50 and one.p_value == 1.0 and math.isnan(one.ci_low)
     none = pairs[("dabi", "my_aug")]
@@ -103,7 +107,13 @@ def test_missing_seeds_one_seed_and_no_common_seed(tmp_path):
     _, crows = read_csv(paths["comparisons"])
     r = next(r for r in crows if r["method_b"] == "my_aug" and r["method_a"] == "dabi")
     assert r["seeds"] == "0" and r["diff"] == r["p_value"] == r["p_holm"] == ""
-    assert "| dabi | my_aug | 0 | — | — | — | — |" in format_markdown(col)
+    md = format_markdown(col)
+    assert "| dabi | my_aug | 0 | — | — | — | — | — |" in md
+    assert "| forward | dabi | 3 | 0 : 3 | -75 |" in md
+    # 3 pairs with a p, at most 3 seeds: 2/8 is the floor, 3 x 2/8 after Holm; 3 x 2/2^7 < 0.05
+    assert ("3 pairs over at most 3 seeds, so no p can be below 0.25 and no Holm-adjusted p below "
+            "0.75: no pair can be called resolved") in md
+    assert "that takes at least 7 seeds (3 x 2/2^7 = 0.0469)" in md
 
 
 def test_same_method_and_seed_twice_is_pooled_into_one_seed(tmp_path):

@@ -9,7 +9,10 @@ from dabi_exp.report.statistics import (
     holm,
     paired_two_level_bootstrap,
     random_generator,
+    seeds_to_resolve,
     sign_flip_test,
+    smallest_holm_p,
+    smallest_sign_flip_p,
     two_level_bootstrap,
 )
 
@@ -45,6 +48,26 @@ def test_small_n():
     p, exact = sign_flip_test([])
     assert math.isnan(p) and exact
     assert sign_flip_test([20, 40])[0] == pytest.approx(0.5)  # 2 seeds: 2/4, the smallest p
+
+
+def test_the_floor_is_what_the_test_gives_when_every_seed_agrees():
+    for n in (2, 3, 6, 10):
+        assert smallest_sign_flip_p(n) == pytest.approx(sign_flip_test(list(range(1, n + 1)))[0])
+        assert smallest_sign_flip_p(n) == 2 / 2**n
+    assert smallest_sign_flip_p(1) == smallest_sign_flip_p(0) == 1.0
+    assert smallest_sign_flip_p(25) == pytest.approx(2 / 100_001)  # sampled: 2 / (B + 1)
+
+
+def test_holm_floor_and_the_seeds_it_takes():
+    # 6 methods -> 15 pairs: Holm scales the best p by 15, so 6 seeds cannot reach 0.05
+    assert smallest_holm_p(6, 15) == pytest.approx(15 * 2 / 64) == pytest.approx(0.46875)
+    assert holm([2 / 64] + [0.5] * 14)[0] == pytest.approx(smallest_holm_p(6, 15))
+    assert seeds_to_resolve(15) == 10  # 15 x 2/1024 = 0.029; 15 x 2/512 = 0.059
+    assert seeds_to_resolve(10) == 9 and seeds_to_resolve(3) == 7 and seeds_to_resolve(1) == 6
+    assert smallest_holm_p(2, 1) == 0.5 and smallest_holm_p(3, 15) == 1.0  # capped
+    assert seeds_to_resolve(15, alpha=1e-9) is None  # beyond the exact test's 20 seeds
+    with pytest.raises(ValueError, match="n_pairs"):
+        smallest_holm_p(6, 0)
 
 
 def test_sampling_beyond_twenty_seeds_is_reproducible_and_close_to_exact():

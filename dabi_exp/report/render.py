@@ -23,8 +23,16 @@ from dabi_exp.report.checkpoints import (
 from dabi_exp.report.paper import PAPER_METHOD_SHORT, PAPER_TRIALS_PER_OBJECT
 from dabi_exp.report.plots import render_budget_curve, render_seed_plot
 from dabi_exp.report.protocol_notes import selection_notes
-from dabi_exp.report.seeds import MethodSeeds, format_comparisons_csv, format_summary_csv
-from dabi_exp.report.statistics import MAX_EXACT_SEEDS, N_BOOTSTRAP, N_PERMUTATIONS
+from dabi_exp.report.seeds import Comparison, MethodSeeds, format_comparisons_csv, format_summary_csv
+from dabi_exp.report.statistics import (
+    MAX_EXACT_SEEDS,
+    N_BOOTSTRAP,
+    N_PERMUTATIONS,
+    RESOLVED_BELOW,
+    seeds_to_resolve,
+    smallest_holm_p,
+    smallest_sign_flip_p,
+)
 from dabi_exp.results import STAGES
 
 # Put-in-Drawer's csv header; a task's own is method, object, trained, <its stages>, total, trials.
@@ -136,8 +144,36 @@ COMPARISONS_NOTE = (
     "CI from the paired two-level bootstrap; p = two-sided paired sign-flip permutation test over "
     f"seeds (all 2^n sign patterns up to {MAX_EXACT_SEEDS} seeds, {N_PERMUTATIONS} sampled "
     "beyond), so with n seeds no p can be below 2/2^n (0.5 with 2 seeds, 0.03125 with 6); "
-    "p (Holm) = Holm-adjusted over every pair listed. Numbers as in comparisons.csv."
+    "p (Holm) = Holm-adjusted over every pair listed. A > B : A < B = the seeds where A's "
+    "full-task success was higher : lower (the rest tied). Numbers as in comparisons.csv."
 )
+
+
+def resolution_note(comparisons: list[Comparison]) -> str:
+    """What the table's size allows before any number is read: the smallest p and Holm-adjusted
+    p this many seeds and pairs can give, and whether any pair can be called resolved at all
+    (Holm multiplies the smallest p by the number of pairs, so few seeds and many pairs can make
+    that impossible whatever the runs show)."""
+    tested = [c for c in comparisons if not math.isnan(c.p_value)]
+    if not tested:
+        return ""
+    n_pairs, n_seeds = len(tested), max(len(c.seeds) for c in tested)
+    p_min, holm_min = smallest_sign_flip_p(n_seeds), smallest_holm_p(n_seeds, n_pairs)
+    text = (f"This table's size: {n_pairs} pairs over at most {n_seeds} seeds, so no p can be "
+            f"below {_p_text(p_min)} and no Holm-adjusted p below {_p_text(holm_min)}")
+    if holm_min < RESOLVED_BELOW:
+        return text + f"; a pair is called resolved at p (Holm) < {RESOLVED_BELOW:g}."
+    need = seeds_to_resolve(n_pairs)
+    text += (f": no pair can be called resolved (p (Holm) < {RESOLVED_BELOW:g}) whatever the runs "
+             "show; ")
+    if need is None:
+        return text + f"that takes more than {MAX_EXACT_SEEDS} seeds."
+    return text + (f"that takes at least {need} seeds ({n_pairs} x 2/2^{need} = "
+                   f"{_p_text(smallest_holm_p(need, n_pairs))}).")
+
+
+def _wins(c: Comparison) -> str:
+    return f"{c.a_higher} : {c.b_higher}" if c.seeds else DASH
 
 
 def _seed_summary_markdown(col: Collection) -> list[str]:
@@ -164,12 +200,15 @@ def _comparisons_markdown(col: Collection) -> list[str]:
     if not comparisons:
         return []
     out = ["", "### Paired comparisons over seeds", "", COMPARISONS_NOTE, ""]
-    out.append("| A | B | Seeds | Diff A − B [points] | 95% CI [points] | p | p (Holm) |")
-    out.append("|---|---|---:|---:|---:|---:|---:|")
+    note = resolution_note(comparisons)
+    if note:
+        out += [note, ""]
+    out.append("| A | B | Seeds | A > B : A < B | Diff A − B [points] | 95% CI [points] | p | p (Holm) |")
+    out.append("|---|---|---:|---:|---:|---:|---:|---:|")
     for c in comparisons:
         p = _p_text(c.p_value) + ("" if c.exact or math.isnan(c.p_value) else " (sampled)")
         out.append(
-            f"| {c.method_a} | {c.method_b} | {len(c.seeds)} | "
+            f"| {c.method_a} | {c.method_b} | {len(c.seeds)} | {_wins(c)} | "
             f"{DASH if math.isnan(c.diff) else _num(c.diff)} | {_ci(c.ci_low, c.ci_high, ' to ')} | "
             f"{p} | {_p_text(c.p_holm)} |"
         )
@@ -363,14 +402,15 @@ def format_latex(collection: Collection) -> str:
         if col.statistics.comparisons:
             out += [
                 r"  \vspace{1ex}",
-                r"  \begin{tabular}{l|l|r|r|r|r|r}",
+                r"  \begin{tabular}{l|l|r|r|r|r|r|r}",
                 r"    \hline",
-                (r"    A & B & Seeds & Diff A$-$B [points] & 95\% CI [points] & $p$ & $p$ (Holm)"
+                (r"    A & B & Seeds & A $>$ B : A $<$ B & Diff A$-$B [points] & 95\% CI [points] & $p$ & $p$ (Holm)"
                  r" \\ \hline \hline"),
             ]
             for c in col.statistics.comparisons:
                 out.append("    " + " & ".join([
                     tex_escape(c.method_a), tex_escape(c.method_b), str(len(c.seeds)),
+                    tex_escape(_wins(c)),
                     tex_escape(DASH if math.isnan(c.diff) else _num(c.diff)),
                     tex_escape(_ci(c.ci_low, c.ci_high, " to ")),
                     tex_escape(_p_text(c.p_value) + ("" if c.exact or math.isnan(c.p_value)
@@ -378,7 +418,8 @@ def format_latex(collection: Collection) -> str:
                     tex_escape(_p_text(c.p_holm)),
                 ]) + r" \\")
             out += [r"    \hline", r"  \end{tabular}", "",
-                    r"  \footnotesize " + tex_escape(COMPARISONS_NOTE)]
+                    r"  \footnotesize " + tex_escape(" ".join(
+                        x for x in (COMPARISONS_NOTE, resolution_note(col.statistics.comparisons)) if x))]
     if col.problems:
         out += ["", r"  \vspace{1ex}", r"  \raggedright\footnotesize Failed or missing jobs, errored trials:",
                 r"  \begin{itemize}"]

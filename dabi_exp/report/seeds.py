@@ -74,6 +74,8 @@ class Comparison:
     p_value: float
     exact: bool  # all sign patterns enumerated (else sampled)
     p_holm: float = math.nan
+    a_higher: int = 0  # seeds where a's full-task success beat b's
+    b_higher: int = 0  # ... and the reverse (the rest are ties)
 
 
 @dataclass
@@ -133,7 +135,8 @@ def compare(a: MethodSeeds, b: MethodSeeds, n_boot: int = st.N_BOOTSTRAP,
         lo = hi = math.nan
     return Comparison(method_a=a.method, method_b=b.method, seeds=common,
                       diff=sum(diffs) / len(diffs) if diffs else math.nan,
-                      ci_low=lo, ci_high=hi, p_value=p, exact=exact)
+                      ci_low=lo, ci_high=hi, p_value=p, exact=exact,
+                      a_higher=sum(d > 0 for d in diffs), b_higher=sum(d < 0 for d in diffs))
 
 
 def seed_statistics(results_by_method: dict[str, list[dict]], n_boot: int = st.N_BOOTSTRAP,

@@ -9,6 +9,8 @@ narrower than the seed-to-seed spread. Everything here therefore resamples or pe
 - :func:`sign_flip_test`: the two-sided paired sign-flip permutation test over seeds
   (``scipy.stats.permutation_test``, exact up to :data:`MAX_EXACT_SEEDS` seeds, sampled beyond);
 - :func:`holm`: Holm's step-down adjustment over a family of p-values;
+- :func:`smallest_holm_p` / :func:`seeds_to_resolve`: the floor the seed count puts under those
+  p-values, so a table can say in advance whether any pair can be resolved at all;
 - :func:`random_generator`: reproducible generators keyed by a name (a method, a pair), so one
   method's interval does not change when another method is added to the table.
 
@@ -29,6 +31,7 @@ N_BOOTSTRAP = 10_000  # bootstrap resamples per interval
 MAX_EXACT_SEEDS = 20  # the sign-flip test enumerates all 2**n patterns up to here
 N_PERMUTATIONS = 100_000  # sampled sign patterns beyond MAX_EXACT_SEEDS
 BASE_SEED = 0  # root of every generator here: the same inputs always give the same numbers
+RESOLVED_BELOW = 0.05  # a paired difference is called resolved at Holm-adjusted p < this
 
 
 def random_generator(key: str, base_seed: int = BASE_SEED) -> np.random.Generator:
@@ -163,3 +166,35 @@ def holm(p_values: Sequence[float]) -> list[float]:
         running = max(running, min(1.0, (m - rank) * p[i]))  # monotone in the sorted order
         out[i] = running
     return out
+
+
+def smallest_sign_flip_p(n_seeds: int, *, max_exact: int = MAX_EXACT_SEEDS,
+                         n_resamples: int = N_PERMUTATIONS) -> float:
+    """The smallest two-sided p :func:`sign_flip_test` can return with ``n_seeds`` paired seeds:
+    every seed favouring one method gives 2 of the 2**n equally likely sign patterns as extreme
+    (2/64 with 6 seeds); the sampled test cannot go below 2/(B+1). 1 with fewer than 2 seeds."""
+    if n_seeds < 2:
+        return 1.0
+    if n_seeds <= max_exact:
+        return min(1.0, 2.0 / 2**n_seeds)
+    return min(1.0, 2.0 / (n_resamples + 1))
+
+
+def smallest_holm_p(n_seeds: int, n_pairs: int, **test_sizes: int) -> float:
+    """The smallest Holm-adjusted p a family of ``n_pairs`` comparisons over ``n_seeds`` seeds can
+    reach: Holm multiplies the smallest p by the family size. A design whose floor is at or above
+    :data:`RESOLVED_BELOW` cannot resolve any pair, whatever the runs show."""
+    if n_pairs < 1:
+        raise ValueError(f"smallest_holm_p: need at least one pair, got n_pairs={n_pairs}")
+    return min(1.0, n_pairs * smallest_sign_flip_p(n_seeds, **test_sizes))
+
+
+def seeds_to_resolve(n_pairs: int, alpha: float = RESOLVED_BELOW, **test_sizes: int) -> int | None:
+    """The fewest seeds at which a family of ``n_pairs`` comparisons can resolve its clearest pair
+    (:func:`smallest_holm_p` below ``alpha``); None if no exact test up to MAX_EXACT_SEEDS seeds
+    can (a family too large for the exact test)."""
+    max_exact = test_sizes.get("max_exact", MAX_EXACT_SEEDS)
+    for n in range(2, max_exact + 1):
+        if smallest_holm_p(n, n_pairs, **test_sizes) < alpha:
+            return n
+    return None
