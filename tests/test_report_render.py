@@ -109,3 +109,5 @@ def test_resolution_note_says_when_the_design_cannot_resolve_a_pair():
     for c in untested:
         c.p_value = math.nan
     assert resolution_note(untested) == "" and resolution_note([]) == ""
+    one = resolution_note(family(1, 1))
+    assert "1 pair over at most 1 seed, so no p can be below 1" in one and "at least 6 seeds" in one

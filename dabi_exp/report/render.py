@@ -159,7 +159,8 @@ def resolution_note(comparisons: list[Comparison]) -> str:
         return ""
     n_pairs, n_seeds = len(tested), max(len(c.seeds) for c in tested)
     p_min, holm_min = smallest_sign_flip_p(n_seeds), smallest_holm_p(n_seeds, n_pairs)
-    text = (f"This table's size: {n_pairs} pairs over at most {n_seeds} seeds, so no p can be "
+    pairs, seeds = ("pair" if n_pairs == 1 else "pairs"), ("seed" if n_seeds == 1 else "seeds")
+    text = (f"This table's size: {n_pairs} {pairs} over at most {n_seeds} {seeds}, so no p can be "
             f"below {_p_text(p_min)} and no Holm-adjusted p below {_p_text(holm_min)}")
     if holm_min < RESOLVED_BELOW:
         return text + f"; a pair is called resolved at p (Holm) < {RESOLVED_BELOW:g}."
