@@ -67,6 +67,17 @@ def test_no_curve_without_several_steps(tmp_path):
     assert "Budget curve" not in paths["md"].read_text()
 
 
+def test_no_curve_from_seeds_selected_at_different_steps(tmp_path):
+    # best-validation checkpoints: one step per run, but a different one per seed
+    dirs = [make_job(tmp_path, f"forward_s{s}", [f"seed={s}"],
+                     data("forward", s, s, checkpoint_step=step, steps=step))
+            for s, step in ((0, 14720), (1, 15720))]
+    col = collect(dirs)
+    assert sorted(p.step for p in col.checkpoints) == [14720, 15720]
+    assert not has_budget_curve(col.checkpoints)
+    assert "budget_png" not in write_tables(col, tmp_path / "out")
+
+
 @pytest.mark.parametrize("bad, message", [
     (lambda d: d.pop("checkpoint_step"), "no 'checkpoint_step'"),
     (lambda d: d.update(checkpoint_step="100"), "'checkpoint_step' must be an integer >= 0"),

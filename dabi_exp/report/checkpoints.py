@@ -128,10 +128,12 @@ def load_curve_points(runs: list[Run]) -> tuple[list[CurvePoint], list[str]]:
 
 
 def has_budget_curve(points: list[CurvePoint]) -> bool:
-    """A curve needs some method evaluated at two or more distinct steps."""
-    steps: dict[str, set[int]] = {}
+    """A curve needs some run (method and seed) evaluated at two or more distinct steps. Seeds
+    whose single checkpoint lands on different steps (best-validation selection) make no curve:
+    joining them would read the seed-to-seed spread as an effect of training longer."""
+    steps: dict[tuple[str, int], set[int]] = {}
     for p in points:
-        steps.setdefault(p.method, set()).add(p.step)
+        steps.setdefault((p.method, p.seed), set()).add(p.step)
     return any(len(s) > 1 for s in steps.values())
 
 
