@@ -1,9 +1,11 @@
 import csv
+import math
 
 from test_report_helpers import make_sweep
 
 from dabi_exp.report.aggregate import build_collection, collect
-from dabi_exp.report.render import CSV_COLUMNS, format_markdown, write_tables
+from dabi_exp.report.render import CSV_COLUMNS, format_markdown, resolution_note, write_tables
+from dabi_exp.report.seeds import Comparison
 
 CONTRACT_COLUMNS = ["method", "object", "trained", "open", "pick", "move", "place", "close",
                     "total", "trials"]
@@ -90,11 +92,6 @@ def test_run_table_for_the_train_app(tmp_path):
 
 
 def test_resolution_note_says_when_the_design_cannot_resolve_a_pair():
-    import math
-
-    from dabi_exp.report.render import resolution_note
-    from dabi_exp.report.seeds import Comparison
-
     def family(n_seeds, n_pairs):
         return [Comparison(f"a{i}", f"b{i}", list(range(n_seeds)), 1.0, 0.0, 2.0, 0.5, True)
                 for i in range(n_pairs)]
