@@ -279,3 +279,15 @@ data:
   split: copies
   sampling: episodes
   num_workers: 0
+training_run:
+  budget:
+    budget: epochs
+    epochs: 400
+    max_steps: 2000
+    sampling: episodes
+    epoch_items: 320
+    steps_per_epoch: 40
+    planned_steps: 16000
+  optimizer_steps: 16000
+  epochs_run: 400
+  epochs_equivalent: 400.0
