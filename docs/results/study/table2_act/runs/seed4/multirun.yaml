@@ -21,7 +21,7 @@ hydra:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
     params:
-      augment: downsample
+      augment: downsample,forward
   help:
     app_name: ${hydra.job.name}
     header: '${hydra.help.app_name} is powered by Hydra.
@@ -126,7 +126,7 @@ hydra:
     hydra:
     - hydra.sweep.dir=/work/main/outputs/study/table2_act/seed4
     - hydra.launcher.n_jobs=1
-    - hydra.sweeper.params.augment='downsample'
+    - hydra.sweeper.params.augment='downsample,forward'
     - hydra.mode=MULTIRUN
     task:
     - experiment=table2_act
