@@ -1,0 +1,3 @@
+- augment=nearest
+- experiment=table2_act
+- seed=5
