@@ -6,7 +6,9 @@ finished jobs), then its small records are copied to ``<out>/<name>/runs/seed<s>
 training records, configs; no checkpoints or frames), the seed's wall and CPU time are added to
 ``<out>/<name>/cost.csv``, and ``python -m dabi_exp.table`` re-makes ``summary.csv``,
 ``comparisons.csv``, ``table2.*`` and the plots in ``<out>/<name>/`` from the archive alone. A seed
-already in cost.csv with every job tabled is skipped, so the command can be stopped and rerun.
+already in cost.csv with every job tabled is skipped, so the command can be stopped and rerun;
+a seed's archived finished jobs are restored into an empty sweep dir first, so in a fresh clone
+too only the unfinished jobs run (not with ``--force``).
 
 A seed can also be run in parts, to fit a session: ``--methods downsample forward`` runs only the
 first methods of the protocol's sweep (a prefix, in its order, so every job lands in the dir the
@@ -40,7 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from dabi_exp.atomic_io import atomic_write_text  # noqa: E402
-from dabi_exp.report.archive import archive_jobs  # noqa: E402
+from dabi_exp.report.archive import archive_jobs, restore_jobs  # noqa: E402
 
 COST_FIELDS = ["seed", "part", "jobs", "tabled", "wall_s", "cpu_s", "returncode", "finished_utc", "overrides"]
 WHOLE = "all"  # the part name of a run of the seed's whole sweep
@@ -135,6 +137,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"seed {seed}: archived already ({cost_path}); --force reruns it")
             continue
         sweep_dir = (args.sweeps / name / f"seed{seed}").resolve()
+        archived = runs / f"seed{seed}"
+        if archived.is_dir() and not args.force:
+            # a fresh clone has the archive but no sweep dir: put the finished jobs back, so the
+            # sweep skips them instead of training them again
+            restored = restore_jobs(archived, sweep_dir)
+            if restored:
+                print(f"seed {seed}: {len(restored)} finished job(s) restored from {archived} "
+                      f"({', '.join(p.name for p in restored)}); the sweep skips them", flush=True)
         rc, wall, cpu = run_seed(args.protocol, seed, sweep_dir, overrides)
         jobs = archive_jobs(sweep_dir, runs / f"seed{seed}") if sweep_dir.is_dir() else []
         tabled = sum(j.has_results for j in jobs)

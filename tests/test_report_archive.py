@@ -3,9 +3,10 @@ archive equal those made from the sweep."""
 
 from __future__ import annotations
 
+import pytest
 from test_report_helpers import make_job, results, write_multirun_yaml
 
-from dabi_exp.report.archive import archive_jobs
+from dabi_exp.report.archive import archive_jobs, restore_jobs
 from dabi_exp.table import main as table_main
 
 
@@ -59,3 +60,27 @@ def test_archiving_again_replaces_a_job(tmp_path):
     (sweep / "dabi_s0_1" / "training.json").write_text('{"optimizer_steps": 20}\n')
     archive_jobs(sweep, tmp_path / "a")
     assert "20" in (tmp_path / "a" / "dabi_s0_1" / "training.json").read_text()
+
+
+def test_restore_puts_finished_jobs_back_into_a_fresh_sweep_dir(tmp_path):
+    sweep = _sweep(tmp_path)
+    archive = tmp_path / "archive" / "seed0"
+    archive_jobs(sweep, archive)
+    fresh = tmp_path / "fresh_clone_sweep"
+    restored = restore_jobs(archive, fresh)
+    # the two finished jobs come back with every archived record; the failed one is left to rerun
+    assert sorted(p.name for p in restored) == ["dabi_s0_1", "downsample_s0_0"]
+    assert not (fresh / "forward_s0_2").exists()
+    for job in ("dabi_s0_1", "downsample_s0_0"):
+        for rel in ("eval/results.json", "eval/step_5/results.json", "training.json", ".hydra/overrides.yaml"):
+            assert (fresh / job / rel).read_bytes() == (archive / job / rel).read_bytes()
+    assert not list(fresh.rglob("*.ckpt"))
+    # a job that finished in the sweep dir is never overwritten
+    (fresh / "dabi_s0_1" / "eval" / "results.json").write_text("{}")
+    assert [p.name for p in restore_jobs(archive, fresh)] == []
+    assert (fresh / "dabi_s0_1" / "eval" / "results.json").read_text() == "{}"
+
+
+def test_restore_refuses_a_missing_archive(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such archive"):
+        restore_jobs(tmp_path / "nowhere", tmp_path / "sweep")

@@ -96,3 +96,26 @@ def test_the_training_record_in_config_resolved_is_not_configuration(tmp_path):
     assert plan_run(_job(["trainer.epochs=5"]), tmp_path) == RESUME  # more epochs: train on
     with pytest.raises(ValueError, match=r"trainer.budget: 'steps' -> 'epochs'"):
         plan_run(_job(["trainer.budget=epochs", "trainer.epochs=5"]), tmp_path)
+
+
+def test_a_job_restored_from_the_study_archive_is_skipped(tmp_path):
+    """A fresh clone has the study archive, not outputs/: the archived records of a finished job,
+    put back by restore_jobs, are enough for the rerun sweep to skip it."""
+    from dabi_exp.report.archive import archive_jobs, restore_jobs
+
+    cfg = _job()
+    run = tmp_path / "sweep" / "dabi_s0_2"
+    write_resolved_config(cfg, run)
+    _finish(run)
+    (run / "checkpoints").mkdir()
+    (run / "checkpoints" / "last.ckpt").write_bytes(b"\0" * 64)
+    (run / ".hydra").mkdir()
+    (run / ".hydra" / "overrides.yaml").write_text("- augment=dabi\n")
+    archive_jobs(tmp_path / "sweep", tmp_path / "archive")
+    fresh = tmp_path / "fresh_sweep"
+    assert plan_run(cfg, fresh / "dabi_s0_2") == FRESH
+    restore_jobs(tmp_path / "archive", fresh)
+    assert plan_run(cfg, fresh / "dabi_s0_2") == SKIP
+    # a job of another experiment restored under the same name is still refused, not skipped
+    with pytest.raises(ValueError, match="holds another experiment"):
+        plan_run(_job(["augment=forward"]), fresh / "dabi_s0_2")

@@ -105,3 +105,37 @@ def test_a_seed_in_parts_costs_each_part_and_the_whole_run_skips_none_of_its_own
         [("downsample forward", "20", "40", "2"), ("all", "30", "60", "3")]
     rs.main(args)
     assert len(calls) == 2
+
+
+def test_a_fresh_clone_restores_the_archived_part_so_the_sweep_skips_it(tmp_path):
+    """Parts of a seed run in different sessions, each in a fresh clone without outputs/: the
+    rest of the seed must find the first part's finished jobs in its sweep dir, not train them."""
+    import shutil
+
+    rs = load_script()
+    seen = []
+
+    def fake_sweep(protocol, seed, sweep_dir, overrides):
+        seen.append(sorted(p.parent.parent.name for p in Path(sweep_dir).glob("*/eval/results.json")))
+        methods = [o.split("=", 1)[1] for o in overrides if o.startswith("hydra.sweeper.params.augment=")]
+        chosen = methods[0].strip("'").split(",") if methods else ["downsample", "forward", "dabi"]
+        for i, method in enumerate(chosen):
+            if not (Path(sweep_dir) / f"{method}_s{seed}_{i}" / "eval" / "results.json").is_file():
+                make_job(sweep_dir, f"{method}_s{seed}_{i}", [f"augment={method}", f"seed={seed}"],
+                         results(method, seed, {"foam_ball": [5, 5]}))
+        return 0, 1.0, 1.0
+
+    rs.run_seed = fake_sweep
+    rs.sweep_methods = lambda protocol, overrides: ["downsample", "forward", "dabi"]
+    sweeps = tmp_path / "s"
+    args = ["table2_x", "--seeds", "0", "--out", str(tmp_path / "o"), "--sweeps", str(sweeps)]
+    rs.main([*args, "--methods", "downsample", "forward"])
+    shutil.rmtree(sweeps)  # the next session's clone
+    rs.main(args)
+    assert seen == [[], ["downsample_s0_0", "forward_s0_1"]]
+    runs = tmp_path / "o" / "table2_x" / "runs" / "seed0"
+    assert sorted(p.name for p in runs.iterdir() if p.is_dir()) == ["dabi_s0_2", "downsample_s0_0", "forward_s0_1"]
+    # --force restores nothing
+    shutil.rmtree(sweeps)
+    rs.main([*args, "--force"])
+    assert seen[-1] == []

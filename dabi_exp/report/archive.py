@@ -5,6 +5,10 @@ Checkpoints, frames, videos and logs stay behind.
 
 Each job is published atomically (a temp dir, then a rename): an interrupted archive leaves either
 the old copy of a job or the new one, never half of it.
+
+:func:`restore_jobs` goes the other way: it puts the archived records of finished jobs back into a
+sweep dir that lacks them (a fresh clone has no ``outputs/``), so a rerun of the sweep skips those
+jobs (:mod:`dabi_exp.run_state`) instead of training them again.
 """
 
 from __future__ import annotations
@@ -63,3 +67,27 @@ def archive_jobs(source: Path, dest: Path) -> list[ArchivedJob]:
                 shutil.copy2(f, tmp / rel)
         out.append(ArchivedJob(job, target, len(files), job / RESULTS_RELPATH in files))
     return out
+
+
+def restore_jobs(archive: Path, sweep_dir: Path) -> list[Path]:
+    """Copy every finished job of the archive dir ``archive`` (one with ``eval/results.json``) into
+    ``sweep_dir/<job name>/`` where that job has no results yet; returns the restored job dirs.
+    Failed jobs are not restored (the sweep reruns them), and a job that finished in the sweep dir
+    is left alone. The results file is written last, each file atomically, so an interrupted
+    restore leaves a job that the sweep trains again rather than one it skips half-recorded."""
+    archive, sweep_dir = Path(archive), Path(sweep_dir)
+    if not archive.is_dir():
+        raise FileNotFoundError(f"{archive}: no such archive directory")
+    restored: list[Path] = []
+    for job in find_job_dirs(archive):
+        if not (job / RESULTS_RELPATH).is_file():
+            continue
+        target = sweep_dir / job.relative_to(archive)
+        if (target / RESULTS_RELPATH).is_file():
+            continue
+        files = sorted({f for pattern in KEPT for f in job.glob(pattern) if f.is_file()},
+                       key=lambda f: f == job / RESULTS_RELPATH)  # the final results last
+        for f in files:
+            atomic_write_bytes(target / f.relative_to(job), f.read_bytes())
+        restored.append(target)
+    return restored
