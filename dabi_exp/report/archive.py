@@ -43,6 +43,11 @@ def job_dirs(source: Path) -> list[Path]:
     return find_job_dirs(source)
 
 
+def kept_files(job: Path) -> list[Path]:
+    """The files of ``job`` that the archive keeps (:data:`KEPT`), sorted."""
+    return sorted({f for pattern in KEPT for f in job.glob(pattern) if f.is_file()})
+
+
 def archive_jobs(source: Path, dest: Path) -> list[ArchivedJob]:
     """Copy the kept files of every job under ``source`` into ``dest/<job name>/`` (a sweep dir)
     or into ``dest`` itself (a run dir), replacing an earlier copy of the same job. Jobs without any kept file
@@ -56,7 +61,7 @@ def archive_jobs(source: Path, dest: Path) -> list[ArchivedJob]:
         dest.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(dest / "multirun.yaml", sweep_file.read_bytes())
     for job in job_dirs(source):
-        files = sorted({f for pattern in KEPT for f in job.glob(pattern) if f.is_file()})
+        files = kept_files(job)
         if not files:
             continue
         target = dest / job.relative_to(source) if job != source else dest
@@ -85,8 +90,7 @@ def restore_jobs(archive: Path, sweep_dir: Path) -> list[Path]:
         target = sweep_dir / job.relative_to(archive)
         if (target / RESULTS_RELPATH).is_file():
             continue
-        files = sorted({f for pattern in KEPT for f in job.glob(pattern) if f.is_file()},
-                       key=lambda f: f == job / RESULTS_RELPATH)  # the final results last
+        files = sorted(kept_files(job), key=lambda f: f == job / RESULTS_RELPATH)  # the final results last
         for f in files:
             atomic_write_bytes(target / f.relative_to(job), f.read_bytes())
         restored.append(target)
