@@ -5,8 +5,8 @@
 # (eval.curve_steps), so the budget curve -- success against optimizer steps -- costs one training
 # run per method and seed. Each run records its steps and the epochs they amount to.
 #   python -m dabi_exp.train -m experiment=table2_equal seed=0,1,2,3,4,5
-# Sizes and their cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: ~1.8 h per seed, estimated
-# from the calibration runs' measured job rates; not yet timed end to end).
+# Sizes and their cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: 2.3-3.75 CPU h per seed
+# measured, docs/results/study/table2_equal/cost.csv).
 defaults:
   - override /source: sim_study      # the calibrated sim: docs/results/calibration/README.md
   - override /model: bi_act_small
