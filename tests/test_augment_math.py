@@ -155,3 +155,42 @@ def test_nearest_picks_the_nearest_sample_under_jitter(seed, jitter, drop):
         inside = (target >= robot_t[0] - dt / 2) & (target <= robot_t[-1] + dt / 2)
         np.testing.assert_array_equal(plan[inside], brute[inside])
         assert (plan[~inside] == -1).all()
+
+
+def jittered_stream(jitter_periods, frames=1500, seed=0):
+    """1 kHz robot, 100 Hz camera whose timestamps wander +-jitter_periods of a period."""
+    rng = np.random.default_rng(seed)
+    robot_t = np.arange(10 * frames + 10) * 1e-3
+    frame_t = np.arange(frames) * 0.01 + rng.uniform(-jitter_periods, jitter_periods, frames) * 0.01
+    frame_t[0] = max(frame_t[0], 0.0)
+    return robot_t, frame_t
+
+
+@pytest.mark.parametrize("method", [Downsample, Forward, Dabi])
+def test_index_methods_take_jitter_up_to_half_a_period(method):
+    # 0.45 periods: neighbours can sit 1.9 periods apart, which a gap check took for a drop
+    robot_t, frame_t = jittered_stream(0.45)
+    assert np.diff(frame_t).max() > 1.5 * 0.01
+    plans = method().plans(robot_t, frame_t)
+    at_frame = plans[4] if method is Dabi else plans[0]  # the copy at offset 0: the anchors
+    # counts, not timestamps: frame i on sample 10 i (frame 0's own jitter moves the start only)
+    np.testing.assert_array_equal(at_frame - at_frame[0], 10 * np.arange(len(frame_t)))
+
+
+@pytest.mark.parametrize("method", [Downsample, Forward, Dabi])
+def test_index_methods_refuse_one_dropped_frame_under_jitter(method):
+    robot_t, frame_t = jittered_stream(0.45)
+    dropped = np.delete(frame_t, 1000)
+    with pytest.raises(AugmentConfigError, match=r"dropped frames.*augment=nearest"):
+        method().plans(robot_t, dropped)
+    early = np.delete(frame_t, 100)  # a drop early on puts most frames off: still refused
+    with pytest.raises(AugmentConfigError, match="augment=nearest"):
+        method().plans(robot_t, early)
+
+
+def test_index_methods_refuse_a_camera_clock_that_drifts_half_a_period():
+    robot_t = np.arange(15_010) * 1e-3
+    steady = np.arange(1500) * 0.01
+    Downsample().plans(robot_t, steady * (1 + 1e-4))  # 0.15 periods over 15 s: pairing still right
+    with pytest.raises(AugmentConfigError, match="drifts"):
+        Downsample().plans(robot_t, steady * (1 + 1e-3))  # 1.5 periods: later frames on the wrong sample
