@@ -181,11 +181,19 @@ def test_index_methods_take_jitter_up_to_half_a_period(method):
 def test_index_methods_refuse_one_dropped_frame_under_jitter(method):
     robot_t, frame_t = jittered_stream(0.45)
     dropped = np.delete(frame_t, 1000)
-    with pytest.raises(AugmentConfigError, match=r"dropped frames.*augment=nearest"):
+    with pytest.raises(AugmentConfigError, match=r"steps \+\d.\d\d periods at frame 1000\).*dropped frames.*augment=nearest"):
         method().plans(robot_t, dropped)
-    early = np.delete(frame_t, 100)  # a drop early on puts most frames off: still refused
-    with pytest.raises(AugmentConfigError, match="augment=nearest"):
+    early = np.delete(frame_t, 100)  # a drop early on: the frames before it are off the majority's slot
+    with pytest.raises(AugmentConfigError, match=r"steps \+\d.\d\d periods at frame 100\)"):
         method().plans(robot_t, early)
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("at", [20, 777, 1480])
+def test_the_refusal_names_the_frame_after_the_drop(seed, at):
+    robot_t, frame_t = jittered_stream(0.4, seed=seed)
+    with pytest.raises(AugmentConfigError, match=rf"periods at frame {at}\)"):
+        Downsample().plans(robot_t, np.delete(frame_t, at))
 
 
 def test_index_methods_refuse_a_camera_clock_that_drifts_half_a_period():
@@ -194,3 +202,6 @@ def test_index_methods_refuse_a_camera_clock_that_drifts_half_a_period():
     Downsample().plans(robot_t, steady * (1 + 1e-4))  # 0.15 periods over 15 s: pairing still right
     with pytest.raises(AugmentConfigError, match="drifts"):
         Downsample().plans(robot_t, steady * (1 + 1e-3))  # 1.5 periods: later frames on the wrong sample
+    with pytest.raises(AugmentConfigError) as refused:
+        Downsample().plans(robot_t, steady * (1 + 1e-3))
+    assert "steps" not in str(refused.value)  # a drift has no step, so no drop is located

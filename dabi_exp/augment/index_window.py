@@ -39,6 +39,34 @@ def nearest_index(robot_t: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.where(pick_right, right, left).astype(np.int64)
 
 
+STEP_WINDOW = 15  # frames per median when locating a drop: the median of 15 jittered offsets is steady
+
+
+def where_slots_step(off: np.ndarray) -> str:
+    """Where the frames' offsets (in periods) step by half a period or more, as text for an error.
+
+    A drop moves every later frame one period off, so the offsets step there. Jitter (up to half a
+    period per frame) hides the step from any single pair, and the median offset that the check
+    measures from leans toward the side with more frames, so the first off-slot frame need not be
+    near the drop. The medians of the STEP_WINDOW frames before and after each frame show it plainly.
+    A drifting clock has no step, and then no place is named.
+    """
+    k = STEP_WINDOW
+    if off.size < 2 * k:
+        return ""
+    medians = np.median(np.lib.stride_tricks.sliding_window_view(off, k), axis=1)
+    jumps = medians[k:] - medians[:-k]  # jumps[j]: frames j+k.. against frames j..j+k-1
+    j = int(np.argmax(np.abs(jumps)))
+    if abs(jumps[j]) < OFF_SLOT:
+        return ""
+    # Refine to the frame: with jitter under half a period the two levels do not overlap, so the split
+    # of the 2k frames around the step that leaves fewest frames on the wrong side of the midpoint.
+    near = off[j:j + 2 * k]
+    after = (near > (medians[j] + medians[j + k]) / 2) == (jumps[j] > 0)
+    wrong = np.concatenate(([0], np.cumsum(after))) + np.concatenate((np.cumsum((~after)[::-1])[::-1], [0]))
+    return f" (the offset steps {jumps[j]:+.2f} periods at frame {j + int(np.argmin(wrong))})"
+
+
 class IndexWindowAugmenter(Augmenter):
     """Copies at fixed sample offsets from each frame's anchor; subclasses choose the offsets."""
 
@@ -56,11 +84,9 @@ class IndexWindowAugmenter(Augmenter):
         off = (offset - np.median(offset)) / period  # in camera periods, about 0 for every frame
         bad = np.flatnonzero(np.abs(off) >= OFF_SLOT)
         if bad.size:
-            i = int(bad[0])
-            self.refuse(f"{bad.size} of {off.size} camera frames lie half a period or more from the "
-                        f"sample their index pairs them with (first: frame {i}, {off[i]:+.2f} periods at "
-                        f"t = {frame_t[i]:.4f} s): the stream has dropped frames (or a clock that drifts "
-                        f"from the robot's)")
+            self.refuse(f"{bad.size} of {off.size} camera frames lie half a period or more off the slot "
+                        f"their index pairs them with{where_slots_step(off)}: the stream has dropped frames "
+                        f"(or a clock that drifts from the robot's)")
 
     def check_no_frame_gaps(self, frame_t: np.ndarray) -> None:
         """With an explicit ratio: refuse a gap of more than DROP_GAP median camera periods."""
@@ -73,8 +99,8 @@ class IndexWindowAugmenter(Augmenter):
 
     def refuse(self, what: str) -> None:
         raise AugmentConfigError(
-            f"{type(self).__name__} pairs frames with robot samples by index, but {what}; every later "
-            f"frame would be paired with the wrong robot sample. Use augment=nearest (timestamp "
+            f"{type(self).__name__} pairs frames with robot samples by index, but {what}; every frame "
+            f"after a drop would be paired with the wrong robot sample. Use augment=nearest (timestamp "
             f"matching), or record without drops (source.camera.drop_prob=0)")
 
     def plans(self, robot_t: np.ndarray, frame_t: np.ndarray) -> list[np.ndarray]:
