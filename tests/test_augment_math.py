@@ -200,8 +200,6 @@ def test_index_methods_refuse_a_camera_clock_that_drifts_half_a_period():
     robot_t = np.arange(15_010) * 1e-3
     steady = np.arange(1500) * 0.01
     Downsample().plans(robot_t, steady * (1 + 1e-4))  # 0.15 periods over 15 s: pairing still right
-    with pytest.raises(AugmentConfigError, match="drifts"):
+    with pytest.raises(AugmentConfigError, match="drifts") as refused:
         Downsample().plans(robot_t, steady * (1 + 1e-3))  # 1.5 periods: later frames on the wrong sample
-    with pytest.raises(AugmentConfigError) as refused:
-        Downsample().plans(robot_t, steady * (1 + 1e-3))
     assert "steps" not in str(refused.value)  # a drift has no step, so no drop is located

@@ -27,6 +27,7 @@ from dabi_exp.augment.base import AugmentConfigError, Augmenter, median_period
 
 OFF_SLOT = 0.5  # a frame this many camera periods from its index-paired sample is on the wrong one
 DROP_GAP = 1.5  # with an explicit ratio: a frame gap longer than this many median periods is a drop
+STEP_WINDOW = 15  # frames per median when locating a drop: the median of 15 jittered offsets is steady
 
 
 def nearest_index(robot_t: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -37,9 +38,6 @@ def nearest_index(robot_t: np.ndarray, t: np.ndarray) -> np.ndarray:
     left = right - 1
     pick_right = (robot_t[right] - t) < (t - robot_t[left])
     return np.where(pick_right, right, left).astype(np.int64)
-
-
-STEP_WINDOW = 15  # frames per median when locating a drop: the median of 15 jittered offsets is steady
 
 
 def where_slots_step(off: np.ndarray) -> str:
@@ -59,11 +57,13 @@ def where_slots_step(off: np.ndarray) -> str:
     j = int(np.argmax(np.abs(jumps)))
     if abs(jumps[j]) < OFF_SLOT:
         return ""
-    # Refine to the frame: with jitter under half a period the two levels do not overlap, so the split
-    # of the 2k frames around the step that leaves fewest frames on the wrong side of the midpoint.
+    # Refine to the frame: with jitter under half a period the two levels do not overlap, so the drop
+    # is the split of the 2k frames around the step that leaves fewest of them on the wrong side of
+    # the midpoint (wrong[s]: "after" frames before s plus "before" frames from s on).
     near = off[j:j + 2 * k]
     after = (near > (medians[j] + medians[j + k]) / 2) == (jumps[j] > 0)
-    wrong = np.concatenate(([0], np.cumsum(after))) + np.concatenate((np.cumsum((~after)[::-1])[::-1], [0]))
+    after_before_s = np.concatenate(([0], np.cumsum(after)))
+    wrong = after_before_s + (after.size - after.sum()) - (np.arange(after.size + 1) - after_before_s)
     return f" (the offset steps {jumps[j]:+.2f} periods at frame {j + int(np.argmin(wrong))})"
 
 
