@@ -6,6 +6,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from dabi_exp.augment import AugmentConfigError, Dabi, Downsample, Forward, Nearest
+from dabi_exp.augment.base import RATIO_SPAN, measured_ratio
 
 
 def streams(ratio: int, frames: int = 20, start: int = 0):
@@ -175,6 +176,23 @@ def test_index_methods_take_jitter_up_to_half_a_period(method):
     at_frame = plans[4] if method is Dabi else plans[0]  # the copy at offset 0: the anchors
     # counts, not timestamps: frame i on sample 10 i (frame 0's own jitter moves the start only)
     np.testing.assert_array_equal(at_frame - at_frame[0], 10 * np.arange(len(frame_t)))
+
+
+def test_the_ratio_under_half_period_jitter_is_measured_well_within_the_integer_check():
+    # frame-to-frame periods put 5 of these 40 streams more than 1 % off 10 (seeds 4, 17, 25, 29,
+    # 37), and index pairing refused them as a non-integer ratio
+    for seed in range(40):
+        robot_t, frame_t = jittered_stream(0.45, seed=seed)
+        assert measured_ratio(robot_t, frame_t, RATIO_SPAN) == pytest.approx(10, rel=3e-3), seed
+        Downsample().plans(robot_t, frame_t)
+
+
+def test_timestamp_matching_counts_copies_from_frame_to_frame_periods_despite_drops():
+    robot_t, frame_t = jittered_stream(0.2)
+    kept = frame_t[np.random.default_rng(1).random(len(frame_t)) > 0.1]  # a tenth of the frames dropped
+    assert measured_ratio(robot_t, kept, RATIO_SPAN) > 10.5  # most 10-frame spans hold a drop: 11 copies
+    assert measured_ratio(robot_t, kept) == pytest.approx(10, rel=0.03)
+    assert len(Nearest().plans(robot_t, kept)) == 10
 
 
 @pytest.mark.parametrize("method", [Downsample, Forward, Dabi])

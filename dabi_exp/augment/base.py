@@ -17,19 +17,32 @@ class AugmentConfigError(ValueError):
     """An augmenter or window parameter is invalid; the message says which and what to change."""
 
 
-def median_period(t: np.ndarray, what: str) -> float:
+# Index pairing needs the ratio to 1 %. Camera jitter of nearly half a period spreads single
+# frame-to-frame periods over ±0.9 periods, and moves their median over a 15 s stream by up to
+# 2 % (6 of 80 sim streams with ±4.5 ms jitter at 100 Hz measured more than 1 % off 10 samples
+# per frame). A period measured over RATIO_SPAN frames weighs each frame's jitter a tenth: the
+# same 80 streams measured within 0.2 %. Spans that
+# hold a dropped frame are long, so this needs fewer than 1 in 2 * RATIO_SPAN frames dropped:
+# index pairing refuses any drop anyway, and timestamp matching keeps single-frame periods.
+RATIO_SPAN = 10
+
+
+def median_period(t: np.ndarray, what: str, span: int = 1) -> float:
+    """The median over the stream of the time ``span`` samples take, per sample."""
     t = np.asarray(t, dtype=np.float64)
     if t.ndim != 1 or len(t) < 2:
         raise AugmentConfigError(f"{what} timestamps need at least 2 samples, got shape {t.shape}")
-    dt = float(np.median(np.diff(t)))
+    span = min(span, len(t) - 1)
+    dt = float(np.median(t[span:] - t[:-span])) / span
     if not dt > 0:
         raise AugmentConfigError(f"{what} timestamps are not increasing (median period {dt})")
     return dt
 
 
-def measured_ratio(robot_t: np.ndarray, frame_t: np.ndarray) -> float:
-    """Robot samples per camera frame, from the median periods of both streams."""
-    return median_period(frame_t, "camera") / median_period(robot_t, "robot")
+def measured_ratio(robot_t: np.ndarray, frame_t: np.ndarray, span: int = 1) -> float:
+    """Robot samples per camera frame, from the median periods of both streams over ``span``
+    samples (1: frame to frame; RATIO_SPAN: precise under jitter, for index pairing)."""
+    return median_period(frame_t, "camera", span) / median_period(robot_t, "robot", span)
 
 
 def _parse_auto_or_number(value, key: str, integer: bool):
@@ -90,7 +103,7 @@ class Augmenter(ABC):
         if self.ratio is not None:
             return self._integer_ratio(self.ratio, "window.ratio") if self.needs_integer_ratio \
                 else self.ratio
-        r = measured_ratio(robot_t, frame_t)
+        r = measured_ratio(robot_t, frame_t, RATIO_SPAN if self.needs_integer_ratio else 1)
         return self._integer_ratio(r, "the ratio measured from the timestamps (ratio: auto)") \
             if self.needs_integer_ratio else r
 
