@@ -21,9 +21,9 @@ class AugmentConfigError(ValueError):
 # frame-to-frame periods over ±0.9 periods, and moves their median over a 15 s stream by up to
 # 2 % (6 of 80 sim streams with ±4.5 ms jitter at 100 Hz measured more than 1 % off 10 samples
 # per frame). A period measured over RATIO_SPAN frames weighs each frame's jitter a tenth: the
-# same 80 streams measured within 0.2 %. Spans that
-# hold a dropped frame are long, so this needs fewer than 1 in 2 * RATIO_SPAN frames dropped:
-# index pairing refuses any drop anyway, and timestamp matching keeps single-frame periods.
+# same 80 streams measured within 0.2 %. Spans that hold a dropped frame are long, so this needs
+# fewer than 1 in 2 * RATIO_SPAN frames dropped: index pairing refuses any drop anyway, and
+# timestamp matching keeps single-frame periods.
 RATIO_SPAN = 10
 
 
