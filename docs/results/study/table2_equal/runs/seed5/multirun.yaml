@@ -21,7 +21,7 @@ hydra:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
     params:
-      augment: downsample,forward,dabi,noise
+      augment: downsample,forward,dabi,noise,nearest,replay
   help:
     app_name: ${hydra.job.name}
     header: '${hydra.help.app_name} is powered by Hydra.
@@ -125,7 +125,6 @@ hydra:
   overrides:
     hydra:
     - hydra.sweep.dir=/work/main/outputs/study/table2_equal/seed5
-    - hydra.sweeper.params.augment='downsample,forward,dabi,noise'
     - hydra.mode=MULTIRUN
     task:
     - experiment=table2_equal

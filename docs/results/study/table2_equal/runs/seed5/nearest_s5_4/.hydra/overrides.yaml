@@ -1,0 +1,3 @@
+- augment=nearest
+- experiment=table2_equal
+- seed=5
