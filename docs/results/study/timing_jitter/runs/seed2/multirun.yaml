@@ -6,7 +6,7 @@ hydra:
     subdir: ${hydra:runtime.choices.augment}_s${seed}_${hydra.job.num}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
-    n_jobs: 1
+    n_jobs: 2
     backend: loky
     prefer: processes
     require: null
@@ -21,7 +21,7 @@ hydra:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
     params:
-      augment: downsample
+      augment: downsample,forward,dabi
   help:
     app_name: ${hydra.job.name}
     header: '${hydra.help.app_name} is powered by Hydra.
@@ -125,8 +125,7 @@ hydra:
   overrides:
     hydra:
     - hydra.sweep.dir=/work/main/outputs/study/timing_jitter/seed2
-    - hydra.launcher.n_jobs=1
-    - hydra.sweeper.params.augment='downsample'
+    - hydra.sweeper.params.augment='downsample,forward,dabi'
     - hydra.mode=MULTIRUN
     task:
     - experiment=table2_equal
