@@ -21,7 +21,7 @@ hydra:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
     params:
-      augment: downsample,forward,dabi
+      augment: downsample,forward,dabi,nearest,replay
   help:
     app_name: ${hydra.job.name}
     header: '${hydra.help.app_name} is powered by Hydra.
@@ -125,7 +125,7 @@ hydra:
   overrides:
     hydra:
     - hydra.sweep.dir=/work/main/outputs/study/timing_jitter/seed2
-    - hydra.sweeper.params.augment='downsample,forward,dabi'
+    - hydra.sweeper.params.augment='downsample,forward,dabi,nearest,replay'
     - hydra.mode=MULTIRUN
     task:
     - experiment=table2_equal

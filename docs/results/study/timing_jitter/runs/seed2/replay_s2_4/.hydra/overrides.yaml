@@ -1,0 +1,6 @@
+- augment=replay
+- experiment=table2_equal
+- seed=2
+- source.camera.jitter_s=0.0045
+- source.camera.latency_s=0.06
+- eval.curve_steps=[]
