@@ -159,7 +159,8 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
                                 batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
                                 split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers,
                                 sampling=str(cfg.data.get("sampling", "frames")),
-                                split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed))
+                                split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed),
+                                label_keys=parsed.model.cls.label_keys(parsed.model.config))
     datamodule.setup()  # plan errors (e.g. a non-integer ratio) surface before training
     log.info("Method %s: %s", cfg.method, datamodule.train_dataset.describe())
     checkpoint = train_policy(cfg, datamodule, run_dir, resume=plan == RESUME, model=parsed.model)

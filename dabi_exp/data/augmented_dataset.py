@@ -30,9 +30,12 @@ class AugmentedDataset(Dataset):
 
     def __init__(self, episodes: Sequence[Episode], augmenter: Augmenter, chunk_size: int,
                  camera_names: Sequence[str] | None = None,
-                 keep_copies: Collection[tuple[int, int]] | None = None):
+                 keep_copies: Collection[tuple[int, int]] | None = None,
+                 label_keys: Sequence[str] = (), label_stats: dict[str, np.ndarray] | None = None):
         """``keep_copies``: the (episode position, copy) pairs to serve (default all); the others'
-        plans are blanked to -1, so they yield no samples and no normalisation statistics."""
+        plans are blanked to -1, so they yield no samples and no normalisation statistics.
+        ``label_keys``: per-episode ``meta.yaml`` labels (numbers or lists of numbers) served as
+        ``labels`` float32[L], normalised by ``label_stats`` (default: these episodes' own)."""
         if not episodes:
             raise ValueError("AugmentedDataset: no episodes given")
         if int(chunk_size) != chunk_size or chunk_size < 1:
@@ -63,6 +66,14 @@ class AugmentedDataset(Dataset):
         hook = getattr(augmenter, "state_noise", None)
         self.state_noise = hook(self.episodes, [ep.cameras[self.camera_names[0]].t for ep in self.episodes]) \
             if callable(hook) else None
+        self.label_keys = list(label_keys)
+        self.labels: np.ndarray | None = None  # float32 [episodes, L], normalised
+        self.label_stats: dict[str, np.ndarray] | None = None
+        if self.label_keys:
+            raw = np.stack([episode_labels(ep, self.label_keys) for ep in self.episodes])
+            self.label_stats = label_stats or {"label_mean": raw.mean(0).astype(np.float32),
+                                               "label_std": np.maximum(raw.std(0), 1e-6).astype(np.float32)}
+            self.labels = ((raw - self.label_stats["label_mean"]) / self.label_stats["label_std"]).astype(np.float32)
 
     def _check_cameras(self) -> tuple[int, int]:
         shapes = set()
@@ -115,12 +126,15 @@ class AugmentedDataset(Dataset):
         state = ep.follower[plan[i]].copy()
         if self.state_noise is not None:
             state = self.state_noise(state, int(e), int(c), int(i))
-        return {
+        item = {
             "images": torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))),
             "state": torch.from_numpy(state),
             "actions": torch.from_numpy(actions),
             "is_pad": torch.from_numpy(is_pad),
         }
+        if self.labels is not None:
+            item["labels"] = torch.from_numpy(self.labels[e].copy())
+        return item
 
     def batch(self, indices) -> dict[str, torch.Tensor]:
         """The collated batch of items ``indices``: equal, tensor for tensor, to default-collating
@@ -153,8 +167,11 @@ class AugmentedDataset(Dataset):
                     state[j] = self.state_noise(state[j].copy(), int(e), int(c), int(i))
             for c, name in enumerate(self.camera_names):
                 images[sel, c] = ep.cameras[name].frames[self.camera_frame[e][name][frame]].transpose(0, 3, 1, 2)
-        return {"images": torch.from_numpy(images), "state": torch.from_numpy(state),
-                "actions": torch.from_numpy(actions), "is_pad": torch.from_numpy(is_pad)}
+        out = {"images": torch.from_numpy(images), "state": torch.from_numpy(state),
+               "actions": torch.from_numpy(actions), "is_pad": torch.from_numpy(is_pad)}
+        if self.labels is not None:
+            out["labels"] = torch.from_numpy(self.labels[rows[:, 0]])
+        return out
 
     def normalization_stats(self) -> dict[str, np.ndarray]:
         """Per-dimension mean/std of the follower states and leader actions the samples use."""
@@ -177,6 +194,24 @@ class AugmentedDataset(Dataset):
                 f"({type(self.augmenter).__name__}) -> {len(self)} samples, "
                 f"cameras {self.camera_names} at {self.image_shape[0]}x{self.image_shape[1]}, "
                 f"chunk {self.chunk_size}, state {STATE_DIM}-d")
+
+
+def episode_labels(ep: Episode, keys: Sequence[str]) -> np.ndarray:
+    """The numbers ``meta.yaml`` holds under ``keys``, concatenated (float64[L]); ValueError naming
+    the file and key for a missing or non-numeric label (e.g. real recordings without placements)."""
+    where = f"{ep.path / 'meta.yaml'}" if ep.path is not None else f"episode {ep.name}"
+    values: list[float] = []
+    for key in keys:
+        if key not in ep.meta:
+            raise ValueError(f"{where}: label {key!r} (model.aux_targets) is missing; the auxiliary "
+                             f"head needs it in every episode (sim recordings carry object_xy and cabinet_xy)")
+        v = np.asarray(ep.meta[key], dtype=object).reshape(-1)
+        try:
+            values += [float(x) for x in v]
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}: label {key!r} must be a number or a list of numbers, "
+                             f"got {ep.meta[key]!r}") from None
+    return np.asarray(values, dtype=np.float64)
 
 
 class BatchGatherDataset(Dataset):

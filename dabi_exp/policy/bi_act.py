@@ -36,13 +36,48 @@ def build_backbone(cfg: BiActConfig, load_weights: bool = True) -> nn.Module:
     raise ValueError(f"model.backbone.name: unknown backbone {cfg.backbone.name!r}")
 
 
+class SpatialSoftmax(nn.Module):
+    """Feature map -> ``n`` keypoints: a 1x1 conv scores every cell per keypoint, a softmax over
+    the cells (learned temperature) turns the scores into an attention map, and each keypoint is the
+    map's expected (x, y) in [-1, 1] plus the features it attends to (Levine et al. 2016's feature
+    points, the pooling robomimic and Diffusion Policy use)."""
+
+    def __init__(self, channels: int, n: int) -> None:
+        super().__init__()
+        self.score = nn.Conv2d(channels, n, kernel_size=1)
+        self.log_temperature = nn.Parameter(torch.zeros(()))
+
+    def forward(self, feat: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """[B, C, h, w] -> (xy [B, n, 2], attended features [B, n, C])."""
+        h, w = feat.shape[-2:]
+        attn = (self.score(feat).flatten(2) / self.log_temperature.exp()).softmax(-1)  # [B, n, h*w]
+        ys = torch.linspace(-1.0, 1.0, h, device=feat.device, dtype=attn.dtype)
+        xs = torch.linspace(-1.0, 1.0, w, device=feat.device, dtype=attn.dtype)
+        grid_y, grid_x = torch.meshgrid(ys, xs, indexing="ij")
+        coords = torch.stack([grid_x.reshape(-1), grid_y.reshape(-1)], dim=-1)  # [h*w, 2]
+        xy = attn @ coords
+        pooled = attn @ feat.flatten(2).transpose(1, 2).to(attn.dtype)  # [B, n, C]
+        return xy, pooled
+
+
 class BiActModel(nn.Module):
-    def __init__(self, cfg: BiActConfig, load_backbone_weights: bool = True) -> None:
+    def __init__(self, cfg: BiActConfig, load_backbone_weights: bool = True, n_cameras: int = 2,
+                 aux_dim: int = 0) -> None:
+        """``n_cameras``: inputs per sample (keypoint embeddings are per camera); ``aux_dim``: outputs
+        of the training-only auxiliary head (0 = none)."""
         super().__init__()
         self.cfg = cfg
         d, k = cfg.hidden_dim, cfg.chunk_size
         self.backbone = build_backbone(cfg, load_weights=load_backbone_weights)
         self.input_proj = nn.Conv2d(self.backbone.out_channels, d, kernel_size=1)
+        if cfg.image_tokens == "keypoints":
+            self.keypoints = SpatialSoftmax(d, cfg.keypoints)
+            self.keypoint_xy_proj = nn.Linear(2, d)
+            # which camera and which feature point a token is: a learned position per token
+            self.keypoint_pos = nn.Embedding(n_cameras * cfg.keypoints, d)
+        if not cfg.state_input or cfg.state_dropout > 0:
+            self.no_state = nn.Parameter(torch.zeros(d))  # the state token when dropped
+        self.aux_head = nn.Sequential(nn.Linear(d, d), nn.ReLU(), nn.Linear(d, aux_dim)) if aux_dim else None
         self.register_buffer("image_mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("image_std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
 
@@ -78,17 +113,28 @@ class BiActModel(nn.Module):
         return pos
 
     def encode_images(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """uint8 [B, n, 3, H, W] -> tokens [B, n*h*w, d] and their positions [1, n*h*w, d]."""
+        """uint8 [B, n, 3, H, W] -> tokens [B, n*t, d] and their positions [1, n*t, d] (t = h*w
+        grid cells, or the keypoints per camera)."""
+        tokens, pos, _ = self._encode_images(images)
+        return tokens, pos
+
+    def _encode_images(self, images: torch.Tensor):
+        """encode_images plus the keypoints' (x, y) [B, n*K, 2] (None for grid tokens)."""
         b, n = images.shape[:2]
         x = images.reshape(b * n, *images.shape[2:]).float().div_(255.0)
         x = (x - self.image_mean) / self.image_std
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
         feat = self.input_proj(self.backbone(x))  # [B*n, d, h, w]
+        if self.cfg.image_tokens == "keypoints":
+            xy, pooled = self.keypoints(feat)  # [B*n, K, 2], [B*n, K, d]
+            tokens = (pooled + self.keypoint_xy_proj(xy)).reshape(b, n * self.cfg.keypoints, -1)
+            pos = self.keypoint_pos.weight[: n * self.cfg.keypoints].unsqueeze(0)
+            return tokens, pos, xy.reshape(b, n * self.cfg.keypoints, 2)
         h, w = feat.shape[-2:]
         tokens = feat.flatten(2).transpose(1, 2).reshape(b, n * h * w, -1)
         pos = self._image_pos(h, w, tokens).repeat(1, n, 1)
-        return tokens, pos
+        return tokens, pos, None
 
     def encode_style(self, state: torch.Tensor, actions: torch.Tensor, is_pad: torch.Tensor | None):
         b = state.shape[0]
@@ -109,25 +155,52 @@ class BiActModel(nn.Module):
         state: torch.Tensor,
         actions: torch.Tensor | None = None,
         is_pad: torch.Tensor | None = None,
-    ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor | None]:
-        """Returns (normalised actions [B, k, action_dim], mu, logvar); mu/logvar None without actions."""
+        return_aux: bool = False,
+    ):
+        """Returns (normalised actions [B, k, action_dim], mu, logvar); mu/logvar None without
+        actions or with ``use_cvae`` off. ``return_aux`` appends the auxiliary head's output
+        [B, aux_dim] (training only; needs a model built with ``aux_dim``)."""
         b = state.shape[0]
-        if actions is not None:
+        if actions is not None and self.cfg.use_cvae:
             mu, logvar = self.encode_style(state, actions, is_pad)
             z = mu + torch.randn_like(mu) * (0.5 * logvar).exp() if self.training else mu
         else:
             mu = logvar = None
             z = torch.zeros(b, self.cfg.latent_dim, device=state.device, dtype=state.dtype)
         img_tokens, img_pos = self.encode_images(images)
-        src = torch.cat(
-            [self.latent_out_proj(z).unsqueeze(1), self.state_proj(state).unsqueeze(1), img_tokens.to(z.dtype)],
-            dim=1,
-        )
+        state_token = self.state_token(state)
+        src = torch.cat([self.latent_out_proj(z).unsqueeze(1), state_token.unsqueeze(1),
+                         img_tokens.to(z.dtype)], dim=1)
         pos = torch.cat([self.extra_pos_embed.weight.unsqueeze(0).to(img_pos.dtype), img_pos], dim=1)
         memory = self.encoder(src, pos=pos)
         query_pos = self.query_embed.weight.unsqueeze(0).expand(b, -1, -1)
         hs = self.decoder(torch.zeros_like(query_pos), memory, pos=pos, query_pos=query_pos)
-        return self.action_head(hs), mu, logvar
+        out = (self.action_head(hs), mu, logvar)
+        if return_aux:
+            if self.aux_head is None:
+                raise RuntimeError("BiActModel: return_aux needs a model built with aux_dim > 0")
+            # per token (with its position, so the head knows which camera and cell or keypoint it
+            # reads), averaged: the same head for any token count
+            out = out + (self.aux_head(img_tokens + img_pos.to(img_tokens.dtype)).mean(1),)
+        return out
+
+    def state_token(self, state: torch.Tensor) -> torch.Tensor:
+        """[B, 15] -> [B, d]: the projected state, or the learned no-state token where the state is
+        left out (``state_input`` off) or dropped for this training sample (``state_dropout``)."""
+        if not self.cfg.state_input:
+            return self.no_state.to(state.dtype).expand(state.shape[0], -1)
+        token = self.state_proj(state)
+        if self.training and self.cfg.state_dropout > 0:  # no draw when off: defaults stay bit-identical
+            drop = torch.rand(state.shape[0], 1, device=state.device) < self.cfg.state_dropout
+            token = torch.where(drop, self.no_state.to(token.dtype).expand_as(token), token)
+        return token
+
+    def visual_features(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 [B, n, 3, H, W] -> [B, F]: what the policy's encoder is given of the images, as one
+        vector per sample (keypoint coordinates and features, or every grid token), for probes."""
+        tokens, _, xy = self._encode_images(images)
+        feats = [tokens.flatten(1)] if xy is None else [tokens.flatten(1), xy.flatten(1)]
+        return torch.cat(feats, dim=1)
 
 
 def masked_l1(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor) -> torch.Tensor:

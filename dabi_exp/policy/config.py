@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 BACKBONES = ("resnet18", "small_cnn")
+IMAGE_TOKENS = ("grid", "keypoints")
 
 
 @dataclass
@@ -40,6 +41,30 @@ class BiActConfig:
     # the state an unreliable guide to which demo is being followed, so the cameras must say it
     state_noise: float = 0.0
     latent_dim: int = 32
+    # --- seeing options (each off value is the original Bi-ACT) ---
+    # How the camera feature map becomes encoder tokens: `grid` (one token per feature-map cell,
+    # 2-D sine positions, as ACT) or `keypoints` (a spatial softmax: `keypoints` learned feature
+    # points per camera, each token its expected (x, y) plus the features it attends to; the
+    # coordinates are sub-cell, so a few-pixel object moving a few pixels moves its token).
+    image_tokens: str = "grid"
+    keypoints: int = 16
+    # Random shift of each training image by up to this many pixels (replicate padding, a random
+    # crop back to size; DrQ's augmentation). 0 = off. Keep it below the object's displacement in
+    # pixels, or the shift hides the very signal the policy must learn.
+    image_shift: int = 0
+    # Chance per training sample that the follower-state token is replaced by a learned "no state"
+    # token (0 = off); `state_input: false` leaves the state out of the policy's encoder entirely.
+    # Both break the copycat shortcut of steering by one's own state instead of the images.
+    state_dropout: float = 0.0
+    state_input: bool = True
+    # The CVAE style encoder and its KL term; false trains a plain deterministic transformer (z = 0).
+    use_cvae: bool = True
+    # Training-only auxiliary head predicting these per-episode labels (meta.yaml keys holding a
+    # number or a list of numbers, e.g. object_xy) from the visual features; its loss, normalised
+    # per label, is weighted by aux_weight. Off when aux_weight is 0; data without the labels is
+    # refused. Never used at inference.
+    aux_targets: list[str] = field(default_factory=list)
+    aux_weight: float = 0.0
     state_dim: int = 15
     action_dim: int = 15
     backbone: BackboneConfig = field(default_factory=BackboneConfig)
@@ -102,6 +127,20 @@ class BiActConfig:
         need(_is_num(self.kl_weight) and self.kl_weight >= 0, "kl_weight", "must be >= 0")
         need(_is_num(self.dropout) and 0 <= self.dropout < 1, "dropout", "must be in [0, 1)")
         need(_is_num(self.state_noise) and self.state_noise >= 0, "state_noise", "must be >= 0")
+        need(self.image_tokens in IMAGE_TOKENS, "image_tokens", f"must be one of {list(IMAGE_TOKENS)}")
+        need(isinstance(self.keypoints, int) and not isinstance(self.keypoints, bool) and self.keypoints >= 1,
+             "keypoints", "must be an integer >= 1")
+        need(isinstance(self.image_shift, int) and not isinstance(self.image_shift, bool) and self.image_shift >= 0,
+             "image_shift", "must be an integer >= 0 (pixels)")
+        need(_is_num(self.state_dropout) and 0 <= self.state_dropout <= 1, "state_dropout", "must be in [0, 1]")
+        need(isinstance(self.state_input, bool), "state_input", "must be true or false")
+        need(isinstance(self.use_cvae, bool), "use_cvae", "must be true or false")
+        need(_is_num(self.aux_weight) and self.aux_weight >= 0, "aux_weight", "must be >= 0")
+        need(isinstance(self.aux_targets, (list, tuple)) and all(isinstance(k, str) and k for k in self.aux_targets),
+             "aux_targets", "must be a list of meta.yaml keys")
+        self.aux_targets = list(self.aux_targets)
+        need(not (self.aux_weight > 0 and not self.aux_targets), "aux_targets",
+             "must name at least one meta.yaml label when model.aux_weight > 0")
         need(self.backbone.name in BACKBONES, "backbone.name", f"must be one of {list(BACKBONES)}")
         need(_is_num(self.backbone.lr) and self.backbone.lr >= 0, "backbone.lr", "must be >= 0")
         if self.backbone.name == "small_cnn":

@@ -31,14 +31,25 @@ class BiActLightningModule(PolicyModule):
         image_shape: Sequence[int],
         stats: Mapping[str, np.ndarray] | None = None,
         load_backbone_weights: bool = True,
+        aux_dim: int | None = None,
     ) -> None:
+        """``aux_dim``: outputs of the auxiliary head (from a checkpoint); None = the width of
+        ``stats["label_mean"]`` when ``model.aux_weight`` > 0, else 0."""
         super().__init__()
         cfg = BiActConfig.from_cfg(model_cfg, check_weights_file=load_backbone_weights)  # typed: as is
+        if aux_dim is None:
+            aux_dim = 0
+            if cfg.aux_weight > 0:
+                if stats is None or "label_mean" not in stats:
+                    raise ValueError("model.aux_weight > 0 needs labelled data (model.aux_targets in every "
+                                     "episode's meta.yaml); the data module gave no label statistics")
+                aux_dim = int(np.asarray(stats["label_mean"]).size)
         # Plain containers only, so the checkpoint loads with weights_only-style unpickling.
-        self.save_hyperparameters(
-            {"model_cfg": cfg.to_dict(), "camera_names": list(camera_names),
-             "image_shape": [int(s) for s in image_shape], **self.checkpoint_hparams(cfg)}
-        )
+        hparams = {"model_cfg": cfg.to_dict(), "camera_names": list(camera_names),
+                   "image_shape": [int(s) for s in image_shape], **self.checkpoint_hparams(cfg)}
+        if aux_dim:
+            hparams["aux_dim"] = int(aux_dim)  # only when used: checkpoints of the defaults unchanged
+        self.save_hyperparameters(hparams)
         self.cfg = cfg
         self.camera_names = list(camera_names)
         self.image_shape = tuple(int(s) for s in image_shape)
@@ -46,7 +57,8 @@ class BiActLightningModule(PolicyModule):
         self.normalizer = Normalizer(cfg.state_dim, cfg.action_dim)
         if stats is not None:
             self.normalizer.set_stats(stats)
-        self.model = BiActModel(cfg, load_backbone_weights=load_backbone_weights)
+        self.model = BiActModel(cfg, load_backbone_weights=load_backbone_weights,
+                                n_cameras=len(self.camera_names), aux_dim=int(aux_dim))
         self.optimizer_options: dict[str, Any] = {}  # e.g. {"fused": True} (trainer.fused_optimizer)
         # (Schedule, total optimizer steps) set by train_policy; None = constant learning rates
         self.lr_schedule = None
@@ -59,7 +71,12 @@ class BiActLightningModule(PolicyModule):
     def from_checkpoint_hparams(cls, hparams) -> BiActLightningModule:
         # pretrained backbone files are not needed: their weights are in the state dict
         cfg = BiActConfig.from_cfg(hparams["model_cfg"], check_weights_file=False, from_checkpoint=True)
-        return cls(cfg, hparams["camera_names"], hparams["image_shape"], stats=None, load_backbone_weights=False)
+        return cls(cfg, hparams["camera_names"], hparams["image_shape"], stats=None, load_backbone_weights=False,
+                   aux_dim=int(hparams.get("aux_dim", 0)))
+
+    @classmethod
+    def label_keys(cls, config: BiActConfig) -> tuple[str, ...]:
+        return tuple(config.aux_targets) if config.aux_weight > 0 else ()
 
     # -- loss -------------------------------------------------------------------------------
     def compute_loss(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -68,10 +85,20 @@ class BiActLightningModule(PolicyModule):
             state = state + self.cfg.state_noise * torch.randn_like(state)
         actions = self.normalizer.normalize_action(batch["actions"].float())
         is_pad = batch["is_pad"].bool()
-        pred, mu, logvar = self.model(batch["images"], state, actions, is_pad)
+        images = batch["images"]
+        if self.training and self.cfg.image_shift > 0:  # no draw when off: defaults stay bit-identical
+            images = random_shift(images, self.cfg.image_shift)
+        aux = self.model.aux_head is not None and "labels" in batch
+        out = self.model(images, state, actions, is_pad, return_aux=aux)
+        pred, mu, logvar = out[:3]
         l1 = masked_l1(pred.float(), actions, is_pad)
-        kl = kl_divergence(mu.float(), logvar.float())
-        return {"loss": l1 + self.cfg.kl_weight * kl, "l1": l1, "kl": kl}
+        kl = kl_divergence(mu.float(), logvar.float()) if mu is not None else torch.zeros((), device=l1.device)
+        loss = l1 + self.cfg.kl_weight * kl
+        losses = {"l1": l1, "kl": kl}
+        if aux:
+            losses["aux"] = torch.nn.functional.mse_loss(out[3].float(), batch["labels"].float())
+            loss = loss + self.cfg.aux_weight * losses["aux"]
+        return {"loss": loss, **losses}
 
     def training_step(self, batch, batch_idx):
         out = self.compute_loss(batch)
@@ -79,6 +106,8 @@ class BiActLightningModule(PolicyModule):
         self.log("train/loss", out["loss"], prog_bar=True, batch_size=bs)
         self.log("train/l1", out["l1"], batch_size=bs)
         self.log("train/kl", out["kl"], batch_size=bs)
+        if "aux" in out:
+            self.log("train/aux", out["aux"], batch_size=bs)
         return out["loss"]
 
     def validation_step(self, batch, batch_idx):
@@ -108,3 +137,14 @@ class BiActLightningModule(PolicyModule):
         """uint8 [B, n, 3, H, W], state [B, 15] in robot units -> actions [B, k, 15], robot units, z = 0."""
         pred, _, _ = self.model(images, self.normalizer.normalize_state(state.float()))
         return self.normalizer.unnormalize_action(pred.float())
+
+
+def random_shift(images: torch.Tensor, pad: int) -> torch.Tensor:
+    """uint8 [B, n, 3, H, W] -> the same, each image shifted by its own random (dx, dy) in
+    [-pad, pad] pixels with its border pixels repeated (DrQ's pad-and-crop; Kostrikov et al. 2020)."""
+    b, n, c, h, w = images.shape
+    flat = images.reshape(b * n, c, h, w)
+    padded = torch.nn.functional.pad(flat.float(), (pad, pad, pad, pad), mode="replicate").to(images.dtype)
+    offsets = torch.randint(0, 2 * pad + 1, (b * n, 2)).tolist()
+    out = torch.stack([padded[i, :, dy:dy + h, dx:dx + w] for i, (dy, dx) in enumerate(offsets)])
+    return out.reshape(b, n, c, h, w)

@@ -47,6 +47,12 @@ class PolicyModule(pl.LightningModule):
         """An untrained module shaped as the checkpoint describes (its weights are loaded next)."""
         raise NotImplementedError
 
+    @classmethod
+    def label_keys(cls, config: Any) -> tuple[str, ...]:
+        """Per-episode ``meta.yaml`` labels this policy trains on besides images, state and
+        actions (batches then carry ``labels`` float32 [B, L], normalised); none by default."""
+        return ()
+
     def checkpoint_hparams(self, config: Any) -> dict:
         """Plain containers only (checkpoints load with weights_only unpickling)."""
         return {POLICY_CLASS_KEY: f"{type(self).__module__}.{type(self).__qualname__}"}
