@@ -13,13 +13,19 @@ from omegaconf import DictConfig
 
 from dabi_exp.recording import RecordingError, load_dataset, load_dataset_info
 from dabi_exp.source import prepare_recordings
+from dabi_exp.source.prepare import source_kind
 from dabi_exp.source.summary import summarize
 
 
 def record(cfg: DictConfig) -> str:
     root = prepare_recordings(cfg.source, cfg.cache_dir)
     episodes = load_dataset(root, progress=True)
-    return summarize(root, episodes, load_dataset_info(root))
+    summary = summarize(root, episodes, load_dataset_info(root))
+    if source_kind(cfg.source) == "sim":  # can the cameras show the object? (a policy must see it)
+        from dabi_exp.source.sim.footprint import describe_footprint, pixel_footprint
+
+        summary += "\n" + describe_footprint(pixel_footprint(cfg.source, str(episodes[0].meta.get("object"))))
+    return summary
 
 
 @hydra.main(config_path="conf", config_name="record", version_base="1.3")
