@@ -24,7 +24,7 @@ from dabi_exp.results import RESULTS_RELPATH
 # What a job dir keeps in the archive (relative paths; globs allowed). Everything the table app
 # reads, and what says how the run was made.
 KEPT = (RESULTS_RELPATH.as_posix(), "eval/step_*/results.json", "training.json", "config_resolved.yaml",
-        ".hydra/overrides.yaml", JOB_ERROR_NAME)
+        ".hydra/overrides.yaml", JOB_ERROR_NAME, "probe.json")
 
 
 @dataclass

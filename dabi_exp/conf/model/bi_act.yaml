@@ -16,6 +16,15 @@ style_enc_layers: 4       # [ACT] CVAE style-encoder depth = enc_layers
 nheads: 8                 # [ACT]
 dropout: 0.1              # [ACT]
 state_noise: 0.0         # std of noise on the normalised state input while training (0 = off, as ACT)
+# seeing options (docs/design.md; model=bi_act_seeing turns them on); these values are off
+image_tokens: grid        # grid (a token per feature-map cell, as ACT) | keypoints (spatial softmax)
+keypoints: 16             # per camera, with image_tokens=keypoints
+image_shift: 0            # px of random shift of training images (0 = off)
+state_dropout: 0.0        # share of training samples whose state token is replaced by a learned one
+state_input: true         # false: no state token at all (images only)
+use_cvae: true            # false: no style encoder, z = 0, no KL
+aux_targets: []           # meta.yaml labels a training-only head predicts from the visual tokens
+aux_weight: 0.0           # its loss weight (0 = no head)
 latent_dim: 32            # [ACT]
 state_dim: 15             # [Bi-ACT] follower [angle x5, velocity x5, torque x5]
 action_dim: 15            # [Bi-ACT] leader, same layout

@@ -12,6 +12,8 @@ image_tokens: keypoints   # spatial softmax over the feature map: sub-cell objec
 keypoints: 16             # per camera
 image_shift: 2            # px; the placement range moves the object ~+-8 px in the framed overhead view
 state_dropout: 0.5        # break the copycat shortcut of steering by one's own state
+state_input: true
+use_cvae: true
 aux_targets: [object_xy, cabinet_xy]
 aux_weight: 1.0
 backbone:
