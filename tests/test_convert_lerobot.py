@@ -99,13 +99,60 @@ def test_dabi_export_makes_50_episodes_in_the_v3_layout(recording, tmp_path):
         win = np.clip(anchor[:, None] + np.arange(-4, 6), 0, len(ep.robot_t) - 1)
         np.testing.assert_array_equal(np.array(cols["observation.follower_window"][rows], np.float32), ep.follower[win])
         np.testing.assert_array_equal(np.array(cols["action.leader_window"][rows], np.float32), ep.leader[win])
-        np.testing.assert_allclose(cols["observation.camera_time"][rows], frame_t[valid])
+        np.testing.assert_allclose(cols["dabi.camera_time.overhead"][rows], frame_t[valid])
+        np.testing.assert_allclose(cols["dabi.camera_time.gripper"][rows], ep.cameras["gripper"].t[valid])
+        np.testing.assert_allclose(cols["dabi.robot_time"][rows], ep.robot_t[plan[valid]])
         # the frame LeRobot would decode: from_timestamp + timestamp in the camera's video
         frames, times, _ = videos["overhead"]
         ts = np.array(cols["timestamp"][rows], np.float64)
         for j in (0, len(ts) - 1):
             k = int(np.argmin(np.abs(np.array(times) - (e["videos/observation.images.overhead/from_timestamp"] + ts[j]))))
             assert np.abs(frames[k].astype(int) - np.asarray(ep.cameras["overhead"].frames[valid[j]]).astype(int)).mean() < 6
+
+
+# LeRobot's rules for what it feeds a policy, as its own code (v0.4.4) applies them; the checks
+# below restate them, they do not import lerobot (it cannot be installed beside this torch):
+# - src/lerobot/datasets/utils.py, dataset_to_policy_features: a feature of dtype image/video is
+#   VISUAL (its shape must have 3 dims, names[2] "channels" meaning HWC); any other key starting
+#   with "observation" is a STATE input, one starting with "action" an ACTION output; every other
+#   key is left out of the policy.
+# - src/lerobot/processor/normalize_processor.py, _apply_transform: each STATE/ACTION feature is
+#   normalized as (x - mean) / (std + eps) after the stats are cast to the input's dtype, so a bool
+#   feature there fails ("Subtraction ... with two bool tensors") and a float64 one flips every
+#   statistic's dtype; LeRobot's own recordings write them float32.
+# - src/lerobot/configs/policies.py: ACT takes its state from "observation.state" and its action
+#   from "action" by name.
+POLICY_PREFIXES = ("observation", "action")
+
+
+def assert_lerobot_feature_conventions(info: dict) -> None:
+    feats = info["features"]
+    assert isinstance(info["fps"], int)
+    assert feats["observation.state"]["dtype"] == "float32" and feats["action"]["dtype"] == "float32"
+    for key, ft in feats.items():
+        if ft["dtype"] in ("image", "video"):
+            assert len(ft["shape"]) == 3 and ft["names"][2] in ("channel", "channels"), key
+            assert key.startswith("observation."), key
+        elif key.startswith(POLICY_PREFIXES):
+            assert ft["dtype"] == "float32", f"{key} is fed to the policy and normalized but is {ft['dtype']}"
+        else:  # loaded, never fed: any dtype the data has
+            assert ft["dtype"] in ("bool", "int64", "float32", "float64", "string"), key
+    for key in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
+        assert feats[key]["dtype"] == ("float32" if key == "timestamp" else "int64")
+
+
+def test_export_follows_lerobot_feature_conventions(recording, tmp_path):
+    export(recording, tmp_path / "lr", "dabi")
+    info = json.loads((tmp_path / "lr/meta/info.json").read_text())
+    assert_lerobot_feature_conventions(info)
+    feats = info["features"]
+    # what LeRobot does not feed the policy: the pad mask and the native stamps
+    assert feats["dabi.window_is_pad"] == {"dtype": "bool", "shape": [10], "names": None}
+    assert {k for k in feats if k.startswith("dabi.")} == {
+        "dabi.window_is_pad", "dabi.robot_time", "dabi.camera_time.overhead", "dabi.camera_time.gripper"}
+    pad = np.array(pq.read_table(tmp_path / "lr/data/chunk-000/file-000.parquet").column("dabi.window_is_pad")
+                   .to_pylist())
+    assert pad.dtype == bool and pad[:, 0].any() and not pad.all()  # the first frame's window runs off the start
 
 
 def test_downsample_round_trip_through_lerobot_is_ratio_one(recording, tmp_path):

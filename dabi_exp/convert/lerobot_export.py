@@ -1,16 +1,28 @@
-"""dabi recording -> LeRobot v3.0 dataset at the camera rate (pyarrow + PyAV, no lerobot package).
+"""dabi recording -> LeRobot v3.0 dataset at the cameras' nominal rate (pyarrow + PyAV, no lerobot package).
 
-LeRobot keeps one fps per dataset, so the export is at the camera rate, and the augmenter chosen
-by ``export.augment`` decides which robot sample each frame is paired with: every augmented copy
-of a demo becomes one LeRobot episode (``export.augment=dabi``: 5 demos -> 50 episodes). So that
-nothing of the 1 kHz data is lost, each frame also carries the R robot samples around it
-(``observation.follower_window``, ``action.leader_window``: [R, 15], R = robot/camera ratio,
-offsets ``-floor((R-1)/2) .. ceil((R-1)/2)`` from the sample nearest the frame; samples past the
-recording's ends repeat the edge sample and are flagged in ``observation.window_is_pad``).
+LeRobot keeps one whole-number fps per dataset, and real cameras run at their own measured rates
+(100.239 and 99.831 Hz for a "100 Hz" pair). So the export is at the nominal rate ``output.fps``
+(default: the whole number nearest the cameras' rates), refused only when a camera's rate is more
+than ``output.fps_tolerance`` (relative) from it. Rows follow the first camera; every other camera
+gives the frame nearest each row's (repeating or leaving out a frame where the rates differ, and
+saying how many). LeRobot's ``timestamp`` is ``frame_index / fps``; each frame's native stamp is kept
+in ``dabi.camera_time.<camera>``.
+
+The augmenter chosen by ``export.augment`` decides which robot sample each frame is paired with:
+every augmented copy of a demo becomes one LeRobot episode (``export.augment=dabi``: 5 demos -> 50
+episodes). So that nothing of the 1 kHz data is lost, each frame also carries the R robot samples
+around it (``observation.follower_window``, ``action.leader_window``: [R, 15], R = robot/camera
+ratio, offsets ``-floor((R-1)/2) .. ceil((R-1)/2)`` from the sample nearest the frame; samples past
+the recording's ends repeat the edge sample and are flagged in ``dabi.window_is_pad``).
 
 Per frame: ``observation.state`` = follower at the copy's paired sample, ``action`` = leader at
 that same sample (LeRobot's teleoperation convention: the leader's command at the time of the
-observation); ``observation.robot_time`` / ``observation.camera_time`` keep the native stamps.
+observation); ``dabi.robot_time`` is the paired sample's native stamp.
+
+Feature names follow LeRobot's conventions (its ``dataset_to_policy_features``): every non-video
+key under ``observation`` or ``action`` is fed to the policy and normalized, so those are float32
+only; bookkeeping (stamps in float64, the bool pad mask) lives under ``dabi.``, which LeRobot
+loads but never feeds to a policy.
 
 The camera frames are encoded once per demo (H.264, one mp4 per camera); the copies of a demo
 are episodes over the same stretch of that video (their ``from_timestamp`` / ``to_timestamp``),
@@ -29,7 +41,15 @@ from dabi_exp.augment.base import Augmenter
 from dabi_exp.augment.index_window import nearest_index
 from dabi_exp.convert import lerobot_layout as L
 from dabi_exp.convert.ros2 import ConvertError
-from dabi_exp.recording import JOINTS, QUANTITIES, STATE_DIM, Episode, load_dataset, load_dataset_info
+from dabi_exp.recording import (
+    JOINTS,
+    QUANTITIES,
+    STATE_DIM,
+    Episode,
+    load_dataset,
+    load_dataset_info,
+    plain_values,
+)
 
 
 def _names(joints) -> list[str]:
@@ -49,6 +69,44 @@ def camera_rows(ep: Episode, cameras: list[str]) -> dict[str, np.ndarray]:
         rows[name] = nearest_index(ep.cameras[name].t, ref) if len(ep.cameras[name].t) > 1 else \
             np.zeros(len(ref), np.int64)
     return rows
+
+
+def dataset_fps(rates: dict[str, float], out_cfg, where: Path) -> tuple[int, str]:
+    """LeRobot's one fps for cameras measured at ``rates``, and the line that says how it was chosen.
+
+    ``output.fps`` (a whole number: info.json's fps is an int), or by default the rig's nominal
+    rate: the whole number nearest the median camera rate. Refused when a camera is more than
+    ``output.fps_tolerance`` (relative) from it: LeRobot's timestamps (frame_index / fps) would
+    drift from that camera's clock by more than that fraction of each episode.
+    """
+    tol = out_cfg.get("fps_tolerance", 0.01)
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not tol >= 0:
+        raise ConvertError(f"output.fps_tolerance must be a relative rate difference >= 0 (0.01 = 1 %), got {tol!r}")
+    chosen = out_cfg.get("fps")
+    if chosen is None:
+        fps = int(round(float(np.median(list(rates.values())))))
+        how = "the nominal rate nearest the cameras' (output.fps=null)"
+    else:
+        if isinstance(chosen, bool) or not isinstance(chosen, (int, float)) or chosen != int(chosen) or chosen <= 0:
+            raise ConvertError(f"output.fps must be a positive whole number (LeRobot's info.json fps is an int), "
+                               f"got {chosen!r}")
+        fps = int(chosen)
+        how = f"output.fps={fps}"
+    if fps <= 0:
+        raise ConvertError(f"output=lerobot: the cameras run at {rates} Hz ({where}); LeRobot needs fps >= 1")
+    off = {n: (hz - fps) / fps for n, hz in rates.items()}
+    far = {n: d for n, d in off.items() if abs(d) > tol}
+    if far:
+        n, d = max(far.items(), key=lambda kv: abs(kv[1]))
+        raise ConvertError(f"output=lerobot: camera {n!r} runs at {rates[n]:g} Hz, {100 * d:+.2f} % from the dataset "
+                           f"fps {fps} ({how}; {where}); LeRobot stores one fps per dataset and this is beyond "
+                           f"output.fps_tolerance={tol:g}: raise output.fps_tolerance to accept the drift, or set "
+                           f"output.fps")
+    measured = ", ".join(f"{n} {hz:g} Hz ({100 * off[n]:+.2f} %)" for n, hz in rates.items())
+    line = (f"output=lerobot: fps {fps}, {how}; cameras measured {measured}, within "
+            f"output.fps_tolerance={tol:g}; LeRobot's timestamp is frame_index / {fps}, the native stamps are "
+            f"in dabi.camera_time.<camera> and dabi.robot_time")
+    return fps, line
 
 
 def contiguous(valid: np.ndarray, where: str) -> tuple[int, int]:
@@ -114,13 +172,8 @@ def export_lerobot(recording: Path, dest: Path, out_cfg, export_cfg, window_cfg=
     augmenter: Augmenter = augmenter_by_name(aug_name, window_cfg, key="export.augment")
     cameras = list(info["cameras"])
     rates = {n: info["cameras"][n] for n in cameras}
-    if len({round(hz, 6) for hz in rates.values()}) > 1:
-        raise ConvertError(f"output=lerobot: LeRobot stores one fps per dataset but the cameras run at "
-                           f"{rates} ({recording / 'dataset.yaml'})")
-    camera_hz = rates[cameras[0]]
-    fps = int(round(camera_hz))
-    if abs(fps - camera_hz) > 0.01 * camera_hz:
-        raise ConvertError(f"output=lerobot: LeRobot's fps is a whole number; camera rate {camera_hz:g} Hz is not")
+    fps, fps_line = dataset_fps(rates, out_cfg, recording / "dataset.yaml")
+    camera_hz = rates[cameras[0]]  # rows follow the first camera, so its rate sets the window ratio
     ratio = int(round(info["robot_hz"] / camera_hz))
     if ratio < 1:
         raise ConvertError(f"output=lerobot: robot rate {info['robot_hz']:g} Hz is below the camera rate")
@@ -147,9 +200,13 @@ def export_lerobot(recording: Path, dest: Path, out_cfg, export_cfg, window_cfg=
     features["observation.follower_window"] = {"dtype": "float32", "shape": [ratio, STATE_DIM],
                                                "names": ["sample", "dim"]}
     features["action.leader_window"] = {"dtype": "float32", "shape": [ratio, STATE_DIM], "names": ["sample", "dim"]}
-    features["observation.window_is_pad"] = {"dtype": "bool", "shape": [ratio], "names": None}
-    features["observation.robot_time"] = {"dtype": "float64", "shape": [1], "names": None}
-    features["observation.camera_time"] = {"dtype": "float64", "shape": [1], "names": None}
+    # Not under observation.* / action*: LeRobot would feed these to the policy and normalize them
+    # (a bool cannot be normalized; absolute stamps are no policy input). Stamps stay float64: in
+    # float32 a stamp 60 s into an episode is only good to 4 us.
+    features[L.PAD_KEY] = {"dtype": "bool", "shape": [ratio], "names": None}
+    features[L.ROBOT_TIME_KEY] = {"dtype": "float64", "shape": [1], "names": None}
+    for n in cameras:
+        features[L.CAMERA_TIME_PREFIX + n] = {"dtype": "float64", "shape": [1], "names": None}
     features.update({k: dict(v) for k, v in L.DEFAULT_FEATURES.items()})
 
     tasks: list[str] = []
@@ -163,12 +220,19 @@ def export_lerobot(recording: Path, dest: Path, out_cfg, export_cfg, window_cfg=
     writers = {n: H264Writer(video_dir[n], fps, crf=crf, gop=fps) for n in cameras}
     video_frames = 0  # frames written so far to each camera's video (all cameras in step)
     per_copy_frames = []
+    repeated = {n: 0 for n in cameras[1:]}  # frames another camera shows twice / never, to follow the rows
+    left_out = {n: 0 for n in cameras[1:]}
     try:
         for d, ep in enumerate(episodes):
             where = f"{ep.path}"
             rows = camera_rows(ep, cameras)
             frame_t = ep.cameras[cameras[0]].t
             n_frames = len(frame_t)
+            row_t = {n: ep.cameras[n].t[rows[n]] for n in cameras}
+            for n in cameras[1:]:
+                shown = len(np.unique(rows[n]))
+                repeated[n] += len(rows[n]) - shown
+                left_out[n] += len(ep.cameras[n].t) - shown
             cam_stats = {}
             for n in cameras:
                 frames = np.asarray(ep.cameras[n].frames)[rows[n]]
@@ -200,8 +264,8 @@ def export_lerobot(recording: Path, dest: Path, out_cfg, export_cfg, window_cfg=
                 cols = {
                     "observation.state": ep.follower[paired], "action": ep.leader[paired],
                     "observation.follower_window": f_win[sel], "action.leader_window": l_win[sel],
-                    "observation.window_is_pad": pad[sel],
-                    "observation.robot_time": ep.robot_t[paired], "observation.camera_time": frame_t[sel],
+                    L.PAD_KEY: pad[sel], L.ROBOT_TIME_KEY: ep.robot_t[paired],
+                    **{L.CAMERA_TIME_PREFIX + n: row_t[n][sel] for n in cameras},
                     "timestamp": (np.arange(length) / fps).astype(np.float32),
                     "frame_index": np.arange(length, dtype=np.int64),
                     "episode_index": np.full(length, e_index, np.int64),
@@ -228,6 +292,8 @@ def export_lerobot(recording: Path, dest: Path, out_cfg, export_cfg, window_cfg=
                 row["dabi/copy"] = c
                 row["dabi/object"] = str(ep.meta.get("object"))
                 row["dabi/trained"] = bool(ep.meta.get("trained", False))
+                # the demo's whole meta.yaml (source: sim|real, bag, seed, ...), so a round trip keeps it
+                row["dabi/meta"] = json.dumps(plain_values(ep.meta), default=str)
                 episode_rows.append(row)
                 per_copy_frames.append(length)
                 global_row += length
@@ -271,12 +337,16 @@ def export_lerobot(recording: Path, dest: Path, out_cfg, export_cfg, window_cfg=
         "source": str(recording.resolve()), "augment": aug_name, "augmenter": repr(augmenter),
         "demos": len(episodes), "copies_per_demo": [sum(1 for r in episode_rows if r["dabi/demo"] == (e.path.name if e.path else str(i)))
                                                       for i, e in enumerate(episodes)],
-        "robot_hz": info["robot_hz"], "camera_hz": camera_hz, "window_ratio": ratio,
+        "robot_hz": info["robot_hz"], "camera_hz": rates, "fps": fps, "window_ratio": ratio,
         "window_offsets": offsets.tolist(), "cameras": cameras,
         "action": "leader at the paired robot sample (same sample as observation.state)",
     }
     (dest / L.PROVENANCE_PATH).write_text(json.dumps(provenance, indent=2))
-    return [f"output=lerobot: {len(episodes)} demo(s) x export.augment={aug_name} -> {len(episode_rows)} "
+    lines = [fps_line]
+    for n in cameras[1:]:
+        lines.append(f"output=lerobot: rows follow camera {cameras[0]!r}; {n!r} gives its frame nearest each row "
+                     f"({repeated[n]} shown twice, {left_out[n]} left out, over {len(episodes)} demo(s))")
+    return lines + [f"output=lerobot: {len(episodes)} demo(s) x export.augment={aug_name} -> {len(episode_rows)} "
             f"episode(s), {total_frames} frames at {fps} fps, window R={ratio}, "
             f"{len(cameras)} H.264 video(s) of {video_frames} frames, in {time.perf_counter() - start:.2f} s"]
 

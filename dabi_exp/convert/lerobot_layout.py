@@ -41,6 +41,17 @@ DEFAULT_FEATURES = {
     "task_index": {"dtype": "int64", "shape": [1], "names": None},
 }
 IMAGE_PREFIX = "observation.images."
+# LeRobot feeds every non-video feature whose key starts with "observation" or "action" to the
+# policy as a STATE / ACTION input and normalizes it (lerobot/datasets/utils.py,
+# dataset_to_policy_features); keys outside both are loaded but never fed. The exporter's
+# bookkeeping columns live there, under its own prefix.
+DABI_PREFIX = "dabi."
+PAD_KEY = DABI_PREFIX + "window_is_pad"  # bool [R]: that window sample repeats the recording's edge
+ROBOT_TIME_KEY = DABI_PREFIX + "robot_time"  # float64: native stamp of the paired robot sample
+CAMERA_TIME_PREFIX = DABI_PREFIX + "camera_time."  # + camera name, float64: native stamp of its frame
+# Names an older export used for the same stamps (read by the import, never written).
+LEGACY_ROBOT_TIME_KEY = "observation.robot_time"
+LEGACY_CAMERA_TIME_KEY = "observation.camera_time"  # the first camera only
 # Where this exporter keeps what LeRobot has no field for (source recording, augmenter, copies).
 PROVENANCE_PATH = "meta/dabi_exp.json"
 
