@@ -11,7 +11,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from dabi_exp.augment import Dabi, Downsample
+from dabi_exp.augment import Dabi, Downsample, Forward
 from dabi_exp.augment.index_window import nearest_index
 from dabi_exp.convert import ConvertError, convert
 from dabi_exp.convert.ros2_writer import write_episode_bag
@@ -174,6 +174,38 @@ def test_downsample_round_trip_through_lerobot_is_ratio_one(recording, tmp_path)
         diff = np.abs(np.asarray(b.cameras["gripper"].frames).astype(int) - np.asarray(s.cameras["gripper"].frames).astype(int))
         assert diff.mean() < 6  # H.264 at crf 18
         assert len(Dabi().plans(b.robot_t, b.cameras["overhead"].t)) == 1  # ratio 1: one copy
+
+
+def test_round_trip_keeps_the_source_kind_and_the_native_stamps(tmp_path):
+    # jittered frames, so that native stamps and frame_index / fps differ; a sim recording
+    rec = write_synthetic_dataset(tmp_path / "rec", n_episodes=2, duration=0.3, image_shape=SHAPE, frame_jitter=0.2)
+    for meta in rec.glob("episode_*/meta.yaml"):
+        meta.write_text(meta.read_text().replace("source: synthetic", "source: sim"))
+    export(rec, tmp_path / "lr", "downsample")
+    summary = convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={tmp_path / 'back'}"))
+    assert "times: the export's native stamps" in summary
+    src, back = load_dataset(rec), load_dataset(tmp_path / "back")
+    for s, b in zip(src, back):
+        plan = Downsample().plans(s.robot_t, s.cameras["overhead"].t)[0]
+        valid = plan >= 0  # the last frame's sample may lie past the recording's end
+        assert b.meta["source"] == "sim" and b.meta["seed"] == s.meta["seed"] and b.meta["dabi_copy"] == 0
+        np.testing.assert_allclose(b.robot_t, s.robot_t[plan[valid]], atol=1e-9)
+        for name in ("overhead", "gripper"):
+            np.testing.assert_allclose(b.cameras[name].t, s.cameras[name].t[valid], atol=1e-9)
+        assert np.abs(b.cameras["overhead"].t - np.arange(valid.sum()) / 100).max() > 1e-4
+
+    # an augmented export: copies pair samples up to half a period from their frames, so by the
+    # stamps a frame would pair with another row; the clock stays frame_index / fps, stamps beside it
+    export(rec, tmp_path / "lr_dabi", "forward")
+    summary = convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr_dabi'}",
+                                  f"output.root={tmp_path / 'back_dabi'}"))
+    assert "times: frame_index / fps, as LeRobot episode" in summary and "native_t" in summary
+    first = load_dataset(tmp_path / "back_dabi")[1]
+    np.testing.assert_allclose(first.robot_t, np.arange(len(first.robot_t)) / 100, atol=1e-6)
+    native = np.loadtxt(tmp_path / "back_dabi/episode_0001/robot.csv", delimiter=",", skiprows=1)[:, -1]
+    plan = Forward().plans(src[0].robot_t, src[0].cameras["overhead"].t)[1]
+    assert first.meta["dabi_copy"] == 1 and first.meta["source"] == "sim"
+    np.testing.assert_allclose(native, src[0].robot_t[plan[plan >= 0]], atol=1e-9)
 
 
 def test_export_window_parameters_set_the_copies(recording, tmp_path):
