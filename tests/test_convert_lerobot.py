@@ -227,6 +227,64 @@ def test_ros2_bag_straight_to_lerobot(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp recording left
 
 
+def two_rate_episode(duration=0.5, rates=(100.239, 99.831)):
+    """Two cameras on their own measured clocks (a "100 Hz" pair), one robot stream at 1 kHz."""
+    eps = [synthetic_episode(duration=duration, image_shape=SHAPE, camera_hz=hz, cameras=(name,))
+           for name, hz in zip(("overhead", "gripper"), rates)]
+    eps[0].cameras.update(eps[1].cameras)
+    return eps[0]
+
+
+def test_two_cameras_at_different_measured_rates_from_bag_to_lerobot(tmp_path):
+    ep = two_rate_episode()
+    write_episode_bag(ep, tmp_path / "bag", image="png")
+    out = tmp_path / "lr"
+    summary = convert(convert_cfg("input=ros2", f"input.path={tmp_path / 'bag'}", "input.object=foam_ball",
+                                  "output=lerobot", f"output.root={out}", "export.augment=downsample"))
+    # the export says what it chose and what it measured
+    assert "fps 100, the nominal rate nearest the cameras' (output.fps=null)" in summary
+    assert "overhead 100.239 Hz (+0.24 %), gripper 99.831 Hz (-0.17 %)" in summary
+    assert "'gripper' gives its frame nearest each row (1 shown twice, 0 left out" in summary
+    info = json.loads((out / "meta/info.json").read_text())
+    assert_lerobot_feature_conventions(info)
+    assert info["fps"] == 100 and info["features"]["observation.images.gripper"]["info"]["video.fps"] == 100
+    data = pq.read_table(out / "data/chunk-000/file-000.parquet").to_pydict()
+    n = len(ep.cameras["overhead"].t)  # 51 overhead frames; downsample pairs each with its 10th sample
+    assert info["total_frames"] == len(data["index"]) == n
+    np.testing.assert_allclose(data["timestamp"], np.arange(n) / 100, atol=1e-6)  # LeRobot's nominal clock
+    # each frame's native stamp (the bag's, on the robot clock), the gripper's nearest the overhead's
+    np.testing.assert_allclose(data["dabi.camera_time.overhead"], ep.cameras["overhead"].t, atol=2e-9)
+    g = ep.cameras["gripper"].t
+    want = g[nearest_index(g, ep.cameras["overhead"].t)]
+    np.testing.assert_allclose(data["dabi.camera_time.gripper"], want, atol=2e-9)
+    assert len(set(data["dabi.camera_time.gripper"])) == len(g) == n - 1
+    np.testing.assert_allclose(data["dabi.robot_time"], ep.robot_t[np.arange(n) * 10], atol=2e-9)
+    frames, _, _ = decode(out / "videos/observation.images.gripper/chunk-000/file-000.mp4")
+    assert len(frames) == n  # one video frame per row, at the nominal fps
+    prov = json.loads((out / "meta/dabi_exp.json").read_text())
+    assert prov["fps"] == 100 and prov["camera_hz"] == {"overhead": 100.239, "gripper": 99.831}
+
+    # refused only past the stated tolerance, naming the option; a chosen fps must be whole
+    bad = ros2_export_cfg(tmp_path, "output.fps_tolerance=0.002")
+    with pytest.raises(ConvertError, match=r"camera 'overhead' runs at 100.239 Hz, \+0.24 % from the dataset fps "
+                                           r"100 .*output.fps_tolerance=0.002"):
+        convert(bad)
+    with pytest.raises(ConvertError, match="output.fps must be a positive whole number"):
+        convert(ros2_export_cfg(tmp_path, "output.fps=29.97"))
+    with pytest.raises(ConvertError, match=r"'overhead' runs at 100.239 Hz, \+234.13 % from the dataset fps 30 "
+                                           r"\(output.fps=30"):
+        convert(ros2_export_cfg(tmp_path, "output.fps=30"))
+    assert not (tmp_path / "lr2").exists()
+    summary = convert(ros2_export_cfg(tmp_path, "output.fps=101"))  # -0.75 % and -1.16 %: within 2 %
+    assert "fps 101, output.fps=101" in summary
+
+
+def ros2_export_cfg(tmp_path, *more):
+    return convert_cfg("input=ros2", f"input.path={tmp_path / 'bag'}", "input.object=foam_ball", "output=lerobot",
+                       f"output.root={tmp_path / 'lr2'}", "export.augment=downsample", "output.fps_tolerance=0.02",
+                       *more)
+
+
 def test_export_errors_leave_nothing(recording, tmp_path):
     out = tmp_path / "lr"
     with pytest.raises(ValueError, match="export.augment=nope"):
