@@ -8,6 +8,7 @@ from pathlib import Path
 
 import av
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
@@ -296,6 +297,9 @@ def test_export_errors_leave_nothing(recording, tmp_path):
     with pytest.raises(Exception, match="gripper"):  # 50 Hz declared, 100 Hz measured: the loader names it
         export(rec, out, "downsample")
     assert not out.exists()
+    with pytest.raises(ConvertError, match=r"output.fps_tolerance must be a relative rate difference >= 0"):
+        export(recording, out, "downsample", "output.fps_tolerance=-1")
+    assert not out.exists()
 
 
 def test_import_refuses_what_is_not_a_15_vector_or_not_v3(recording, tmp_path):
@@ -306,6 +310,15 @@ def test_import_refuses_what_is_not_a_15_vector_or_not_v3(recording, tmp_path):
     info_path.write_text(json.dumps(info))
     out = tmp_path / "back"
     with pytest.raises(ConvertError, match=r"feature 'observation.state' has shape \[6\]"):
+        convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={out}"))
+    info["features"]["observation.state"]["shape"] = [15]
+    info_path.write_text(json.dumps(info))
+    episodes = tmp_path / "lr/meta/episodes/chunk-000/file-000.parquet"
+    table = pq.read_table(episodes)
+    bad = table.set_column(table.column_names.index("dabi/meta"), "dabi/meta",
+                           pa.array(["not json"] * table.num_rows))
+    pq.write_table(bad, episodes)
+    with pytest.raises(ConvertError, match=r"meta/episodes: episode 0: column dabi/meta is not a JSON mapping"):
         convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={out}"))
     info["codebase_version"] = "v2.1"
     info_path.write_text(json.dumps(info))

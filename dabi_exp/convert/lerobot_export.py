@@ -346,9 +346,9 @@ def export_lerobot(recording: Path, dest: Path, out_cfg, export_cfg, window_cfg=
     for n in cameras[1:]:
         lines.append(f"output=lerobot: rows follow camera {cameras[0]!r}; {n!r} gives its frame nearest each row "
                      f"({repeated[n]} shown twice, {left_out[n]} left out, over {len(episodes)} demo(s))")
-    return lines + [f"output=lerobot: {len(episodes)} demo(s) x export.augment={aug_name} -> {len(episode_rows)} "
-            f"episode(s), {total_frames} frames at {fps} fps, window R={ratio}, "
-            f"{len(cameras)} H.264 video(s) of {video_frames} frames, in {time.perf_counter() - start:.2f} s"]
+    return [*lines, (f"output=lerobot: {len(episodes)} demo(s) x export.augment={aug_name} -> {len(episode_rows)} "
+                     f"episode(s), {total_frames} frames at {fps} fps, window R={ratio}, {len(cameras)} H.264 "
+                     f"video(s) of {video_frames} frames, in {time.perf_counter() - start:.2f} s")]
 
 
 def _write_data(dest: Path, columns: _Columns, features: dict, chunk: int, file: int) -> None:

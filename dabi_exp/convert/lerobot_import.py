@@ -164,8 +164,8 @@ def import_lerobot(cfg, dest: Path) -> list[str]:
             try:
                 meta = dict(json.loads(ep["dabi/meta"]))
             except (json.JSONDecodeError, TypeError, ValueError) as e:
-                raise ConvertError(f"{root}: episode {ep['episode_index']}: column dabi/meta is not a JSON "
-                                   f"mapping ({e})") from None
+                raise ConvertError(f"{root / 'meta' / 'episodes'}: episode {ep['episode_index']}: column dabi/meta "
+                                   f"is not a JSON mapping of meta.yaml fields ({e})") from None
         meta.update({"object": cfg.get("object") or meta.get("object") or ep.get("dabi/object"),
                      "trained": cfg.get("trained"), "source": meta.get("source", "real"),
                      "lerobot_episode": int(ep["episode_index"]), "task": (ep.get("tasks") or [None])[0]})
@@ -268,8 +268,8 @@ def import_lerobot(cfg, dest: Path) -> list[str]:
     except RecordingError as e:
         raise ConvertError(f"input=lerobot: the imported episodes fail the recording checks: "
                            f"{str(e).replace(str(dest), '<output>')}") from None
-    return [f"input=lerobot: {len(episodes)} episode(s), {sum(e['length'] for e in episodes)} frames at "
-            f"{fps:g} fps, cameras {list(cam_names.values())} from {root}", f"  {clock}", f"NOTE: {note}"]
+    return [(f"input=lerobot: {len(episodes)} episode(s), {sum(e['length'] for e in episodes)} frames at "
+             f"{fps:g} fps, cameras {list(cam_names.values())} from {root}"), f"  {clock}", f"NOTE: {note}"]
 
 
 def _unique(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
