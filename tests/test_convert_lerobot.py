@@ -264,6 +264,13 @@ def test_two_cameras_at_different_measured_rates_from_bag_to_lerobot(tmp_path):
     assert len(frames) == n  # one video frame per row, at the nominal fps
     prov = json.loads((out / "meta/dabi_exp.json").read_text())
     assert prov["fps"] == 100 and prov["camera_hz"] == {"overhead": 100.239, "gripper": 99.831}
+    # and back: each camera's own stamps, the gripper's repeated frame once, the measured rates
+    convert(convert_cfg("input=lerobot", f"input.path={out}", f"output.root={tmp_path / 'back'}"))
+    (back,) = load_dataset(tmp_path / "back")
+    for name, cam in ep.cameras.items():
+        np.testing.assert_allclose(back.cameras[name].t, cam.t, atol=2e-9)
+    assert load_dataset_info(tmp_path / "back")["cameras"] == {"overhead": 100.239, "gripper": 99.831}
+    assert back.meta["source"] == "real" and back.meta["bag"] == "bag"
 
     # refused only past the stated tolerance, naming the option; a chosen fps must be whole
     bad = ros2_export_cfg(tmp_path, "output.fps_tolerance=0.002")
