@@ -188,7 +188,7 @@ def import_lerobot(cfg, dest: Path) -> list[str]:
     why = "the dataset has no native stamps (dabi.robot_time, dabi.camera_time.<camera>)"
     if all(r[5] is not None for r in rows):
         why = None
-        for n, (ep, _m, _ts, _s, _a, native) in enumerate(rows):
+        for ep, _m, _ts, _s, _a, native in rows:
             cam_t = {cam_names[k]: _unique(native[k])[0] for k in video_keys}
             reason = _why_not_native(native["robot"], native[video_keys[0]], cam_t)
             if reason:
