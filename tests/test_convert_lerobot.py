@@ -8,10 +8,11 @@ from pathlib import Path
 
 import av
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from dabi_exp.augment import Dabi, Downsample
+from dabi_exp.augment import Dabi, Downsample, Forward
 from dabi_exp.augment.index_window import nearest_index
 from dabi_exp.convert import ConvertError, convert
 from dabi_exp.convert.ros2_writer import write_episode_bag
@@ -99,13 +100,60 @@ def test_dabi_export_makes_50_episodes_in_the_v3_layout(recording, tmp_path):
         win = np.clip(anchor[:, None] + np.arange(-4, 6), 0, len(ep.robot_t) - 1)
         np.testing.assert_array_equal(np.array(cols["observation.follower_window"][rows], np.float32), ep.follower[win])
         np.testing.assert_array_equal(np.array(cols["action.leader_window"][rows], np.float32), ep.leader[win])
-        np.testing.assert_allclose(cols["observation.camera_time"][rows], frame_t[valid])
+        np.testing.assert_allclose(cols["dabi.camera_time.overhead"][rows], frame_t[valid])
+        np.testing.assert_allclose(cols["dabi.camera_time.gripper"][rows], ep.cameras["gripper"].t[valid])
+        np.testing.assert_allclose(cols["dabi.robot_time"][rows], ep.robot_t[plan[valid]])
         # the frame LeRobot would decode: from_timestamp + timestamp in the camera's video
         frames, times, _ = videos["overhead"]
         ts = np.array(cols["timestamp"][rows], np.float64)
         for j in (0, len(ts) - 1):
             k = int(np.argmin(np.abs(np.array(times) - (e["videos/observation.images.overhead/from_timestamp"] + ts[j]))))
             assert np.abs(frames[k].astype(int) - np.asarray(ep.cameras["overhead"].frames[valid[j]]).astype(int)).mean() < 6
+
+
+# LeRobot's rules for what it feeds a policy, as its own code (v0.4.4) applies them; the checks
+# below restate them, they do not import lerobot (it cannot be installed beside this torch):
+# - src/lerobot/datasets/utils.py, dataset_to_policy_features: a feature of dtype image/video is
+#   VISUAL (its shape must have 3 dims, names[2] "channels" meaning HWC); any other key starting
+#   with "observation" is a STATE input, one starting with "action" an ACTION output; every other
+#   key is left out of the policy.
+# - src/lerobot/processor/normalize_processor.py, _apply_transform: each STATE/ACTION feature is
+#   normalized as (x - mean) / (std + eps) after the stats are cast to the input's dtype, so a bool
+#   feature there fails ("Subtraction ... with two bool tensors") and a float64 one flips every
+#   statistic's dtype; LeRobot's own recordings write them float32.
+# - src/lerobot/configs/policies.py: ACT takes its state from "observation.state" and its action
+#   from "action" by name.
+POLICY_PREFIXES = ("observation", "action")
+
+
+def assert_lerobot_feature_conventions(info: dict) -> None:
+    feats = info["features"]
+    assert isinstance(info["fps"], int)
+    assert feats["observation.state"]["dtype"] == "float32" and feats["action"]["dtype"] == "float32"
+    for key, ft in feats.items():
+        if ft["dtype"] in ("image", "video"):
+            assert len(ft["shape"]) == 3 and ft["names"][2] in ("channel", "channels"), key
+            assert key.startswith("observation."), key
+        elif key.startswith(POLICY_PREFIXES):
+            assert ft["dtype"] == "float32", f"{key} is fed to the policy and normalized but is {ft['dtype']}"
+        else:  # loaded, never fed: any dtype the data has
+            assert ft["dtype"] in ("bool", "int64", "float32", "float64", "string"), key
+    for key in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
+        assert feats[key]["dtype"] == ("float32" if key == "timestamp" else "int64")
+
+
+def test_export_follows_lerobot_feature_conventions(recording, tmp_path):
+    export(recording, tmp_path / "lr", "dabi")
+    info = json.loads((tmp_path / "lr/meta/info.json").read_text())
+    assert_lerobot_feature_conventions(info)
+    feats = info["features"]
+    # what LeRobot does not feed the policy: the pad mask and the native stamps
+    assert feats["dabi.window_is_pad"] == {"dtype": "bool", "shape": [10], "names": None}
+    assert {k for k in feats if k.startswith("dabi.")} == {
+        "dabi.window_is_pad", "dabi.robot_time", "dabi.camera_time.overhead", "dabi.camera_time.gripper"}
+    pad = np.array(pq.read_table(tmp_path / "lr/data/chunk-000/file-000.parquet").column("dabi.window_is_pad")
+                   .to_pylist())
+    assert pad.dtype == bool and pad[:, 0].any() and not pad.all()  # the first frame's window runs off the start
 
 
 def test_downsample_round_trip_through_lerobot_is_ratio_one(recording, tmp_path):
@@ -129,6 +177,38 @@ def test_downsample_round_trip_through_lerobot_is_ratio_one(recording, tmp_path)
         assert len(Dabi().plans(b.robot_t, b.cameras["overhead"].t)) == 1  # ratio 1: one copy
 
 
+def test_round_trip_keeps_the_source_kind_and_the_native_stamps(tmp_path):
+    # jittered frames, so that native stamps and frame_index / fps differ; a sim recording
+    rec = write_synthetic_dataset(tmp_path / "rec", n_episodes=2, duration=0.3, image_shape=SHAPE, frame_jitter=0.2)
+    for meta in rec.glob("episode_*/meta.yaml"):
+        meta.write_text(meta.read_text().replace("source: synthetic", "source: sim"))
+    export(rec, tmp_path / "lr", "downsample")
+    summary = convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={tmp_path / 'back'}"))
+    assert "times: the export's native stamps" in summary
+    src, back = load_dataset(rec), load_dataset(tmp_path / "back")
+    for s, b in zip(src, back):
+        plan = Downsample().plans(s.robot_t, s.cameras["overhead"].t)[0]
+        valid = plan >= 0  # the last frame's sample may lie past the recording's end
+        assert b.meta["source"] == "sim" and b.meta["seed"] == s.meta["seed"] and b.meta["dabi_copy"] == 0
+        np.testing.assert_allclose(b.robot_t, s.robot_t[plan[valid]], atol=1e-9)
+        for name in ("overhead", "gripper"):
+            np.testing.assert_allclose(b.cameras[name].t, s.cameras[name].t[valid], atol=1e-9)
+        assert np.abs(b.cameras["overhead"].t - np.arange(valid.sum()) / 100).max() > 1e-4
+
+    # an augmented export: copies pair samples up to half a period from their frames, so by the
+    # stamps a frame would pair with another row; the clock stays frame_index / fps, stamps beside it
+    export(rec, tmp_path / "lr_dabi", "forward")
+    summary = convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr_dabi'}",
+                                  f"output.root={tmp_path / 'back_dabi'}"))
+    assert "times: frame_index / fps, as LeRobot episode" in summary and "native_t" in summary
+    first = load_dataset(tmp_path / "back_dabi")[1]
+    np.testing.assert_allclose(first.robot_t, np.arange(len(first.robot_t)) / 100, atol=1e-6)
+    native = np.loadtxt(tmp_path / "back_dabi/episode_0001/robot.csv", delimiter=",", skiprows=1)[:, -1]
+    plan = Forward().plans(src[0].robot_t, src[0].cameras["overhead"].t)[1]
+    assert first.meta["dabi_copy"] == 1 and first.meta["source"] == "sim"
+    np.testing.assert_allclose(native, src[0].robot_t[plan[plan >= 0]], atol=1e-9)
+
+
 def test_export_window_parameters_set_the_copies(recording, tmp_path):
     summary = export(recording, tmp_path / "lr", "dabi", "export.window.copies=5", "export.window.stride=2")
     assert "-> 25 episode(s)" in summary
@@ -148,6 +228,71 @@ def test_ros2_bag_straight_to_lerobot(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp recording left
 
 
+def two_rate_episode(duration=0.5, rates=(100.239, 99.831)):
+    """Two cameras on their own measured clocks (a "100 Hz" pair), one robot stream at 1 kHz."""
+    eps = [synthetic_episode(duration=duration, image_shape=SHAPE, camera_hz=hz, cameras=(name,))
+           for name, hz in zip(("overhead", "gripper"), rates)]
+    eps[0].cameras.update(eps[1].cameras)
+    return eps[0]
+
+
+def test_two_cameras_at_different_measured_rates_from_bag_to_lerobot(tmp_path):
+    ep = two_rate_episode()
+    write_episode_bag(ep, tmp_path / "bag", image="png")
+    out = tmp_path / "lr"
+    summary = convert(convert_cfg("input=ros2", f"input.path={tmp_path / 'bag'}", "input.object=foam_ball",
+                                  "output=lerobot", f"output.root={out}", "export.augment=downsample"))
+    # the export says what it chose and what it measured
+    assert "fps 100, the nominal rate nearest the cameras' (output.fps=null)" in summary
+    assert "overhead 100.239 Hz (+0.24 %), gripper 99.831 Hz (-0.17 %)" in summary
+    assert "'gripper' gives its frame nearest each row (1 shown twice, 0 left out" in summary
+    info = json.loads((out / "meta/info.json").read_text())
+    assert_lerobot_feature_conventions(info)
+    assert info["fps"] == 100 and info["features"]["observation.images.gripper"]["info"]["video.fps"] == 100
+    data = pq.read_table(out / "data/chunk-000/file-000.parquet").to_pydict()
+    n = len(ep.cameras["overhead"].t)  # 51 overhead frames; downsample pairs each with its 10th sample
+    assert info["total_frames"] == len(data["index"]) == n
+    np.testing.assert_allclose(data["timestamp"], np.arange(n) / 100, atol=1e-6)  # LeRobot's nominal clock
+    # each frame's native stamp (the bag's, on the robot clock), the gripper's nearest the overhead's
+    np.testing.assert_allclose(data["dabi.camera_time.overhead"], ep.cameras["overhead"].t, atol=2e-9)
+    g = ep.cameras["gripper"].t
+    want = g[nearest_index(g, ep.cameras["overhead"].t)]
+    np.testing.assert_allclose(data["dabi.camera_time.gripper"], want, atol=2e-9)
+    assert len(set(data["dabi.camera_time.gripper"])) == len(g) == n - 1
+    np.testing.assert_allclose(data["dabi.robot_time"], ep.robot_t[np.arange(n) * 10], atol=2e-9)
+    frames, _, _ = decode(out / "videos/observation.images.gripper/chunk-000/file-000.mp4")
+    assert len(frames) == n  # one video frame per row, at the nominal fps
+    prov = json.loads((out / "meta/dabi_exp.json").read_text())
+    assert prov["fps"] == 100 and prov["camera_hz"] == {"overhead": 100.239, "gripper": 99.831}
+    # and back: each camera's own stamps, the gripper's repeated frame once, the measured rates
+    convert(convert_cfg("input=lerobot", f"input.path={out}", f"output.root={tmp_path / 'back'}"))
+    (back,) = load_dataset(tmp_path / "back")
+    for name, cam in ep.cameras.items():
+        np.testing.assert_allclose(back.cameras[name].t, cam.t, atol=2e-9)
+    assert load_dataset_info(tmp_path / "back")["cameras"] == {"overhead": 100.239, "gripper": 99.831}
+    assert back.meta["source"] == "real" and back.meta["bag"] == "bag"
+
+    # refused only past the stated tolerance, naming the option; a chosen fps must be whole
+    bad = ros2_export_cfg(tmp_path, "output.fps_tolerance=0.002")
+    with pytest.raises(ConvertError, match=r"camera 'overhead' runs at 100.239 Hz, \+0.24 % from the dataset fps "
+                                           r"100 .*output.fps_tolerance=0.002"):
+        convert(bad)
+    with pytest.raises(ConvertError, match="output.fps must be a positive whole number"):
+        convert(ros2_export_cfg(tmp_path, "output.fps=29.97"))
+    with pytest.raises(ConvertError, match=r"'overhead' runs at 100.239 Hz, \+234.13 % from the dataset fps 30 "
+                                           r"\(output.fps=30"):
+        convert(ros2_export_cfg(tmp_path, "output.fps=30"))
+    assert not (tmp_path / "lr2").exists()
+    summary = convert(ros2_export_cfg(tmp_path, "output.fps=101"))  # -0.75 % and -1.16 %: within 2 %
+    assert "fps 101, output.fps=101" in summary
+
+
+def ros2_export_cfg(tmp_path, *more):
+    return convert_cfg("input=ros2", f"input.path={tmp_path / 'bag'}", "input.object=foam_ball", "output=lerobot",
+                       f"output.root={tmp_path / 'lr2'}", "export.augment=downsample", "output.fps_tolerance=0.02",
+                       *more)
+
+
 def test_export_errors_leave_nothing(recording, tmp_path):
     out = tmp_path / "lr"
     with pytest.raises(ValueError, match="export.augment=nope"):
@@ -159,6 +304,9 @@ def test_export_errors_leave_nothing(recording, tmp_path):
     with pytest.raises(Exception, match="gripper"):  # 50 Hz declared, 100 Hz measured: the loader names it
         export(rec, out, "downsample")
     assert not out.exists()
+    with pytest.raises(ConvertError, match=r"output.fps_tolerance must be a relative rate difference >= 0"):
+        export(recording, out, "downsample", "output.fps_tolerance=-1")
+    assert not out.exists()
 
 
 def test_import_refuses_what_is_not_a_15_vector_or_not_v3(recording, tmp_path):
@@ -169,6 +317,15 @@ def test_import_refuses_what_is_not_a_15_vector_or_not_v3(recording, tmp_path):
     info_path.write_text(json.dumps(info))
     out = tmp_path / "back"
     with pytest.raises(ConvertError, match=r"feature 'observation.state' has shape \[6\]"):
+        convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={out}"))
+    info["features"]["observation.state"]["shape"] = [15]
+    info_path.write_text(json.dumps(info))
+    episodes = tmp_path / "lr/meta/episodes/chunk-000/file-000.parquet"
+    table = pq.read_table(episodes)
+    bad = table.set_column(table.column_names.index("dabi/meta"), "dabi/meta",
+                           pa.array(["not json"] * table.num_rows))
+    pq.write_table(bad, episodes)
+    with pytest.raises(ConvertError, match=r"meta/episodes: episode 0: column dabi/meta is not a JSON mapping"):
         convert(convert_cfg("input=lerobot", f"input.path={tmp_path / 'lr'}", f"output.root={out}"))
     info["codebase_version"] = "v2.1"
     info_path.write_text(json.dumps(info))
