@@ -6,8 +6,8 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from dabi_exp.data.augmented_dataset import AugmentedDataset, episode_labels
 from dabi_exp.augment import Downsample
+from dabi_exp.data.augmented_dataset import AugmentedDataset, episode_labels
 from dabi_exp.policy import BiActConfig, BiActLightningModule
 from dabi_exp.policy.bi_act import SpatialSoftmax
 from dabi_exp.policy.lightning_module import random_shift
@@ -103,7 +103,7 @@ def test_cvae_off_has_no_kl_and_ignores_the_actions():
     b = batch()
     out = module.compute_loss(b)
     assert float(out["kl"]) == 0.0 and torch.equal(out["loss"], out["l1"])
-    pred, mu, logvar = module.model(b["images"], b["state"], b["actions"], b["is_pad"])
+    _pred, mu, logvar = module.model(b["images"], b["state"], b["actions"], b["is_pad"])
     assert mu is None and logvar is None
 
 

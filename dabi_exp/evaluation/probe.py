@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -106,10 +107,10 @@ def swap_sensitivity(policy, episodes, at: Sequence[float] = SWAP_AT) -> dict:
     moved, gaps, per_at = [], [], {float(f): [[], []] for f in at}
     pairs = 0
     for demos in by_object.values():
-        for a, b in zip(demos[:-1], demos[1:]):
+        for a, b in itertools.pairwise(demos):
             pairs += 1
             ka, kb = len(a.cameras[cams[0]].t), len(b.cameras[cams[0]].t)
-            stride = max(1, int(round(len(a.robot_t) / max(ka, 1))))
+            stride = max(1, round(len(a.robot_t) / max(ka, 1)))
             for f in at:
                 img_a, state_a, ia = _frame_obs(a, cams, int(f * (ka - 1)))
                 img_b, _, ib = _frame_obs(b, cams, int(f * (kb - 1)))
@@ -144,7 +145,7 @@ def probe_policy(policy, episodes) -> dict:
     feats, xy, groups = visual_features(policy, episodes)
     return {
         "linear_probe": {"target": "object_xy", "r2": linear_probe_r2(feats, xy, groups),
-                         "demos": int(len(np.unique(groups))), "frames": int(len(groups)),
+                         "demos": len(np.unique(groups)), "frames": len(groups),
                          "features": int(feats.shape[1]), "span": list(PROBE_SPAN)},
         "image_swap": swap_sensitivity(policy, episodes),
     }

@@ -35,7 +35,7 @@ def pixel_footprint(source_cfg, object_name: str | None = None) -> dict:
     view)."""
     cfg = as_cfg(source_cfg)
     check_source_cfg(cfg)
-    name = object_name or str(list(cfg.objects)[0])
+    name = object_name or str(next(iter(cfg.objects)))
     scene = Scene(cfg.scene, 1.0 / float(cfg.robot_hz), (int(cfg.image.height), int(cfg.image.width)))
     base = nominal(cfg.scene)
     j = float(cfg.scene.object_jitter)
@@ -75,8 +75,8 @@ def pixel_footprint(source_cfg, object_name: str | None = None) -> dict:
 
 
 def describe_footprint(fp: dict) -> str:
-    lines = [f"pixel footprint of {fp['object']} at {fp['image'][0]}x{fp['image'][1]} "
-             f"(placements +-{fp['placement_range_m'] * 100:g} cm):"]
+    lines = [(f"pixel footprint of {fp['object']} at {fp['image'][0]}x{fp['image'][1]} "
+             f"(placements +-{fp['placement_range_m'] * 100:g} cm):")]
     for cam, v in fp["cameras"].items():
         size = "out of view" if v["object_px"] is None else f"{v['object_px']:.1f} px wide"
         shift = "" if v["placement_shift_px"] is None else f", placement moves it up to {v['placement_shift_px']:.1f} px"

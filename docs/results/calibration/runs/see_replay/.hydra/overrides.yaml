@@ -1,0 +1,2 @@
+- experiment=calibrate_see
+- augment=replay

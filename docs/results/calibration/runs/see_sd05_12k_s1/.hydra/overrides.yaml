@@ -1,0 +1,4 @@
+- experiment=calibrate_see
+- seed=1
+- trainer.max_steps=12000
+- eval.curve_steps=[]

@@ -1,0 +1,78 @@
+"""The vision probe: linear-probe R², the image-swap ratio, the pixel footprint and the app."""
+
+import numpy as np
+import pytest
+
+from dabi_exp.evaluation.probe import linear_probe_r2, swap_sensitivity
+from dabi_exp.recording import CameraStream, Episode
+
+
+def test_linear_probe_finds_a_linear_code_and_not_noise():
+    rng = np.random.default_rng(0)
+    groups = np.repeat(np.arange(20), 5)
+    xy = np.repeat(rng.uniform(-0.03, 0.03, (20, 2)), 5, axis=0)
+    mixing = rng.normal(size=(2, 30))
+    coded = xy @ mixing + 0.001 * rng.normal(size=(100, 30))
+    assert linear_probe_r2(coded, xy, groups) > 0.95
+    noise = rng.normal(size=(100, 30))
+    assert linear_probe_r2(noise, xy, groups) < 0.2
+    with pytest.raises(ValueError, match="at least 3 demos"):
+        linear_probe_r2(coded[:10], xy[:10], groups[:10])
+
+
+def _episode(name, x, frames=20, ratio=10):
+    t_robot = np.arange(frames * ratio) / 1000.0
+    leader = np.zeros((len(t_robot), 15), np.float32)
+    leader[:, 0] = x  # the demo's leader stream sits at its object's x
+    images = np.full((frames, 8, 8, 3), int(100 + 1000 * x), np.uint8)
+    cams = {c: CameraStream(np.arange(frames) * ratio / 1000.0, images) for c in ("overhead", "gripper")}
+    return Episode(t_robot, leader, leader.copy(), cams, {"object": "foam_ball", "object_xy": [x, 0.0]},
+                   path=None)
+
+
+class _Policy:
+    """Predicts joint 0 from the images' brightness (seeing) or from the state (copycat)."""
+
+    camera_names = ["overhead", "gripper"]
+
+    def __init__(self, sees: bool):
+        self.sees = sees
+
+    def __call__(self, images, state):
+        value = (float(images[0, 0, 0, 0]) - 100) / 1000.0 if self.sees else float(state[0])
+        out = np.zeros((5, 15), np.float32)
+        out[:, 0] = value
+        return out
+
+
+def test_swap_ratio_separates_a_seeing_policy_from_a_copycat():
+    demos = [_episode("a", 0.01), _episode("b", 0.03), _episode("c", 0.05)]
+    seeing = swap_sensitivity(_Policy(True), demos)
+    copycat = swap_sensitivity(_Policy(False), demos)
+    assert seeing["pairs"] == 2 and seeing["ratio"] == pytest.approx(1.0, abs=0.02)
+    assert copycat["ratio"] == pytest.approx(0.0, abs=1e-6)
+    assert set(seeing["by_fraction"]) == {"0.1", "0.2", "0.3", "0.4"}
+
+
+def test_footprint_grows_with_the_framed_overhead_camera():
+    from hydra import compose, initialize_config_module
+
+    from dabi_exp.source.sim.footprint import describe_footprint, pixel_footprint
+
+    with initialize_config_module("dabi_exp.conf", version_base=None):
+        study = compose("config", overrides=["source=sim_study", "source.image.height=48", "source.image.width=64"])
+        framed = compose("config", overrides=["source=sim_framed", "source.image.height=48", "source.image.width=64"])
+    a = pixel_footprint(study.source, "red_bouncy")
+    b = pixel_footprint(framed.source, "red_bouncy")
+    assert set(a["cameras"]) == {"overhead", "gripper@home", "gripper@above_object"}
+    assert b["cameras"]["overhead"]["object_px"] > 1.5 * a["cameras"]["overhead"]["object_px"]
+    assert b["cameras"]["overhead"]["placement_shift_px"] > a["cameras"]["overhead"]["placement_shift_px"]
+    assert "overhead:" in describe_footprint(b)
+
+
+def test_probe_app_names_a_dir_that_is_no_run(tmp_path, capsys):
+    from dabi_exp.probe import main
+
+    assert main([str(tmp_path)]) == 2
+    assert "config_resolved.yaml" in capsys.readouterr().err
+    assert not (tmp_path / "probe.json").exists()
