@@ -1,0 +1,6 @@
+- experiment=calibrate_see
+- seed=0
+- trainer.max_steps=12000
+- eval.curve_steps=[]
+- model.state_input=False
+- model.state_dropout=0.0
