@@ -4,6 +4,7 @@ concurrent file writers the last one wins."""
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import tempfile
@@ -23,16 +24,36 @@ def publish_mode(path, directory: bool = False) -> None:
     os.chmod(path, (0o777 if directory else 0o666) & ~_umask())
 
 
+class DiskFullError(OSError):
+    """The disk filled (ENOSPC/EDQUOT) while a file was written atomically: the previous file is
+    intact, the temp file is removed, and the message names both."""
+
+
+def _disk_full(e: BaseException, path: Path) -> DiskFullError | None:
+    # a writer in C (torch.save's zip writer) may wrap the OSError of its file's write()
+    seen = 0
+    while e is not None and seen < 8 and not (isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT)):
+        e, seen = e.__cause__ or e.__context__, seen + 1
+    if e is None or isinstance(e, DiskFullError) or seen >= 8:
+        return None
+    before = "the previous file is intact" if path.exists() else "no earlier version existed"
+    return DiskFullError(e.errno, f"no space left on the device while writing {path} ({before}, the partial "
+                                  f"temp file was removed): free space, then rerun the same command")
+
+
 @contextmanager
 def atomic_file(path, prefix: str | None = None, suffix: str = ".tmp"):
     """Yield a binary file object whose contents replace ``path`` when the block succeeds: a temp
     file in the same directory (``prefix`` defaults to ``.<name>.``), fsync, rename, then an fsync
     of the directory so the rename itself survives a crash. On any error the temp file is removed
-    and ``path`` is left as it was."""
+    and ``path`` is left as it was; a full disk raises :class:`DiskFullError` naming ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}." if prefix is None else prefix, suffix=suffix,
-                               dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}." if prefix is None else prefix, suffix=suffix,
+                                   dir=path.parent)
+    except OSError as e:
+        raise (_disk_full(e, path) or e) from e
     try:
         publish_mode(tmp)
         with os.fdopen(fd, "wb") as f:
@@ -40,8 +61,11 @@ def atomic_file(path, prefix: str | None = None, suffix: str = ".tmp"):
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         Path(tmp).unlink(missing_ok=True)
+        full = _disk_full(e, path)
+        if full is not None:
+            raise full from e
         raise
     _fsync_dir(path.parent)
 

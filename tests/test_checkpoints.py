@@ -37,7 +37,8 @@ def test_a_failed_save_keeps_the_old_file_and_leaves_no_temp(tmp_path, monkeypat
         atomic_torch_save({"v": torch.zeros(3)}, path)
     monkeypatch.undo()
     assert torch.equal(torch.load(path, weights_only=True)["v"], torch.ones(3))
-    assert [p.name for p in tmp_path.iterdir()] == ["last.ckpt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["last.ckpt", "last.ckpt.sha256"]
+    assert checkpoint_problem(path) is None or "not resumable" in checkpoint_problem(path)  # hash intact
 
 
 def test_torn_last_ckpt_resumes_from_the_newest_intact_one(tmp_path, caplog):
@@ -71,7 +72,9 @@ def test_no_intact_checkpoint_starts_over_and_says_so(tmp_path, caplog):
 def test_clean_leftovers_only_touches_temp_files(tmp_path):
     (tmp_path / "last.ckpt").write_bytes(b"x")
     (tmp_path / f"{TMP_PREFIX}last.ckpt.abc.tmp").write_bytes(b"y")
-    assert [p.name for p in clean_leftovers(tmp_path)] == [f"{TMP_PREFIX}last.ckpt.abc.tmp"]
+    (tmp_path / f"{TMP_PREFIX}last.ckpt.pending.tmp.sha256").write_text("x")
+    assert sorted(p.name for p in clean_leftovers(tmp_path)) == [f"{TMP_PREFIX}last.ckpt.abc.tmp",
+                                                                 f"{TMP_PREFIX}last.ckpt.pending.tmp.sha256"]
     assert [p.name for p in tmp_path.iterdir()] == ["last.ckpt"]
 
 
@@ -96,6 +99,6 @@ def test_kill_during_save_leaves_an_intact_checkpoint(tmp_path):
     time.sleep(0.3)  # into the next save
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    assert checkpoint_problem(path) is None
+    assert checkpoint_problem(path) is None  # its SHA-256 sidecar matches whenever the kill came
     clean_leftovers(tmp_path)
-    assert [p.name for p in tmp_path.iterdir()] == ["last.ckpt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["last.ckpt", "last.ckpt.sha256"]

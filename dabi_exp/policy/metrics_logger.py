@@ -10,6 +10,7 @@ when new metric names appear.
 from __future__ import annotations
 
 import csv
+import io
 from argparse import Namespace
 from collections.abc import Mapping
 from pathlib import Path
@@ -18,6 +19,8 @@ from typing import Any
 import torch
 from lightning.pytorch.loggers.logger import Logger
 from lightning.pytorch.utilities import rank_zero_only
+
+from dabi_exp.atomic_io import atomic_write_text
 
 
 class MetricsCSVLogger(Logger):
@@ -76,13 +79,13 @@ class MetricsCSVLogger(Logger):
         if not self._pending:
             return
         keys = ["step"] + sorted(k for k in self._keys if k != "step")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_suffix(".csv.tmp")
-        with tmp.open("w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=keys)
-            writer.writeheader()
-            writer.writerows(self._rows)
-        tmp.replace(self.path)  # atomic: a reader never sees half a file
+        text = io.StringIO(newline="")
+        writer = csv.DictWriter(text, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(self._rows)
+        # atomic and fsynced: a reader never sees half a file, and the rows are on disk before the
+        # checkpoint that follows them is published (a full disk: DiskFullError, old file intact)
+        atomic_write_text(self.path, text.getvalue())
         self._pending = False
 
     @rank_zero_only

@@ -13,6 +13,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from omegaconf import DictConfig, OmegaConf
 
 from .checkpoints import AtomicCheckpointIO, ProvenanceCallback, clean_leftovers, pick_resume_checkpoint
+from .exact_resume import CadenceCheckpoint, ResumableLoader, RngState
 from .budget import apply_budget, plan_budget, pop_budget_keys
 from .checkpoint_rule import SaveAtSteps
 from .loggers import build_loggers
@@ -28,7 +29,8 @@ _RESERVED = ("callbacks", "logger", "default_root_dir", "enable_checkpointing")
 
 
 # Keys of the trainer group that train_policy consumes itself (never passed to the Trainer).
-OWN_KEYS = ("_target_", "progress_refresh_rate", *SPEED_KEYS)
+# checkpoint_every_n_steps: last.ckpt's cadence in optimizer steps (null = trainer.val_check_interval).
+OWN_KEYS = ("_target_", "progress_refresh_rate", "checkpoint_every_n_steps", *SPEED_KEYS)
 DEFAULT_TRAINER = "lightning.pytorch.Trainer"
 
 
@@ -67,6 +69,8 @@ def _check_trainer_values(tc: dict, cls: type) -> None:
     need_number(tc.get("gradient_clip_val"), "trainer.gradient_clip_val", 0.0, allow_none=True)
     if tc.get("progress_refresh_rate") is not None:
         need_int(tc["progress_refresh_rate"], "trainer.progress_refresh_rate", 0)
+    if tc.get("checkpoint_every_n_steps") is not None:
+        need_int(tc["checkpoint_every_n_steps"], "trainer.checkpoint_every_n_steps", 1)
 
 
 def validate_trainer_cfg(trainer_cfg: DictConfig | dict) -> dict[str, Any]:
@@ -102,6 +106,29 @@ def _checkpoint_step(path: Path) -> int | None:
         return None
 
 
+def checkpoint_cadence(trainer_kwargs: dict) -> int | None:
+    """``trainer.checkpoint_every_n_steps`` (popped), else an integer ``val_check_interval``."""
+    every = trainer_kwargs.pop("checkpoint_every_n_steps", None)
+    if every is None:
+        vci = trainer_kwargs.get("val_check_interval")
+        every = vci if isinstance(vci, int) and not isinstance(vci, bool) and vci > 0 else None
+    return every
+
+
+def resumable_train_loader(datamodule, seed: int, world_size: int):
+    """The data module's training loader as a :class:`ResumableLoader` (same batches; an order
+    that is a function of ``(seed, epoch)``, restored mid-epoch on resume); the loader itself,
+    with a warning, where that can't be done (several devices, a custom sampler)."""
+    loader = datamodule.train_dataloader()
+    exact = ResumableLoader.from_loader(loader, seed) if world_size == 1 else None
+    if exact is None:
+        log.warning("Training loader (%s, %d device(s)): a resumed job restarts the interrupted epoch's "
+                    "data order; it is a valid run, not a bit-copy of an uninterrupted one",
+                    type(loader.sampler).__name__, world_size)
+        return loader
+    return exact
+
+
 def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = False,
                  model: ModelSpec | None = None) -> Path:
     """Train the policy ``cfg.model`` names (``model._target_``, Bi-ACT by default) per
@@ -110,7 +137,7 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
 
     Writes ``run_dir/metrics.csv`` (train/val loss, l1, kl) and ``run_dir/checkpoints/`` (``last.ckpt``
     plus ``best-*.ckpt`` by ``val/loss`` when the data module has a validation set). With ``resume``
-    and an existing ``last.ckpt``, continues from it (same step count, optimiser, RNG-free loaders).
+    and an existing ``last.ckpt``, continues from it bit-exactly (see exact_resume.py).
     """
     run_dir = Path(run_dir)
     model = model or ModelSpec.from_cfg(cfg.model)  # ValueError naming model.<key>
@@ -134,18 +161,20 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     clean_leftovers(ckpt_dir)
     # the newest intact checkpoint (last.ckpt unless a kill tore it), never a raw EOFError
     resume_from = pick_resume_checkpoint(ckpt_dir, LAST_CKPT) if resume else None
+    every = checkpoint_cadence(trainer_kwargs)
     callbacks: list = [ProvenanceCallback()]
     if has_val:
+        # best by val/loss, and last.ckpt at every validation's end (after the best is updated)
         callbacks.append(ModelCheckpoint(dirpath=ckpt_dir, filename="best-{step}", monitor="val/loss",
-                                         mode="min", save_top_k=1, save_last=True, auto_insert_metric_name=False))
+                                         mode="min", save_top_k=1, save_last=True, auto_insert_metric_name=False,
+                                         enable_version_counter=False))  # last.ckpt, never last-v1.ckpt
     else:
         trainer_kwargs["limit_val_batches"] = 0
-        # No validation to hook on: refresh last.ckpt every val_check_interval steps instead, so a
-        # killed job resumes from recent progress rather than the last (long) epoch end.
-        every = trainer_kwargs.get("val_check_interval")
-        every = every if isinstance(every, int) and not isinstance(every, bool) and every > 0 else None
-        callbacks.append(ModelCheckpoint(dirpath=ckpt_dir, save_top_k=0, save_last=True,
-                                         every_n_train_steps=every))
+    # last.ckpt every `every` steps where no validation writes it, so a killed job resumes from
+    # recent progress rather than the last (long) epoch end
+    callbacks.append(CadenceCheckpoint(last, every))
+    rng_state = RngState()  # global RNG states in every checkpoint
+    callbacks.append(rng_state)
     callbacks += protocol.callbacks()
     if protocol.keep_steps:
         callbacks.append(SaveAtSteps(ckpt_dir, protocol.keep_steps))
@@ -153,8 +182,8 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
         callbacks.append(TQDMProgressBar(refresh_rate=int(trainer_kwargs.pop("progress_refresh_rate", 1))))
     else:
         trainer_kwargs.pop("progress_refresh_rate", None)
-    logger = MetricsCSVLogger(run_dir / "metrics.csv", append=resume_from is not None,
-                              resume_step=_checkpoint_step(resume_from) if resume_from else None)
+    start_step = _checkpoint_step(resume_from) if resume_from else None
+    logger = MetricsCSVLogger(run_dir / "metrics.csv", append=resume_from is not None, resume_step=start_step)
     logger = [logger, *build_loggers(cfg.get("logger"), run_dir)]  # metrics.csv first, then `logger:`
     trainer_cls = trainer_class(trainer_kwargs)
     trainer_kwargs.pop("_target_", None)
@@ -166,7 +195,9 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
         trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
     except (TypeError, ValueError, MisconfigurationException) as e:  # e.g. accelerator=gpu without one
         raise ValueError(f"trainer: {type(e).__name__}: {e}") from None
-    loader = datamodule.train_dataloader()
+    loader = resumable_train_loader(datamodule, seed, trainer.world_size)
+    # the loader's position in every checkpoint is the fit loop's
+    rng_state.loader = loader if isinstance(loader, ResumableLoader) else None
     items = len(loader.sampler) if hasattr(loader.sampler, "__len__") else len(loader.dataset)
     budget = plan_budget(budget, items, sampling=str(getattr(datamodule, "sampling", "frames")),
                          batch_size=int(loader.batch_size), world_size=trainer.world_size)
@@ -174,11 +205,15 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     protocol.check_against(budget, has_val)  # ValueError before any step: rule vs budget
     module.lr_schedule = (protocol.schedule, budget.planned_steps)
     # weights_only: a checkpoint is code under full unpickling; ours hold tensors + plain containers
-    trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume_from) if resume_from else None,
-                weights_only=True)
+    val = datamodule.val_dataloader() if has_val else None
+    trainer.fit(module, train_dataloaders=loader, val_dataloaders=val,
+                ckpt_path=str(resume_from) if resume_from else None, weights_only=True)
     # ModelCheckpoint saves last.ckpt at validation / epoch ends; max_steps can stop between them.
     # Save the final state explicitly so last.ckpt is always the trained policy (all ranks call).
-    trainer.save_checkpoint(str(last), weights_only=False)  # full state: resumable
+    # A rerun of a job killed after training (e.g. during evaluation) trains nothing: its
+    # last.ckpt is kept byte for byte, so the evaluation's journal (keyed by its SHA-256) still fits.
+    if not (resume_from == last and trainer.global_step == start_step):
+        trainer.save_checkpoint(str(last), weights_only=False)  # full state: resumable
     if trainer.is_global_zero:
         write_training_record(run_dir, protocol.record(trainer, budget, callbacks, last))
     return last

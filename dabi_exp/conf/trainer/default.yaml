@@ -19,6 +19,9 @@ val_check_interval: 500   # validate every N training steps, across epoch bounda
 check_val_every_n_epoch: null  # ... (must be null for a step interval larger than an epoch)
 limit_val_batches: 50     # bound validation cost on CPU
 num_sanity_val_steps: 0
+# last.ckpt every N optimizer steps (a killed or preempted job resumes from there, bit-exactly);
+# null = every trainer.val_check_interval steps. A validation's end always writes it too.
+checkpoint_every_n_steps: null
 gradient_clip_val: 10.0   # ACT clips nothing; a guard against early spikes with beta = 10
 log_every_n_steps: 10
 enable_progress_bar: true
