@@ -64,14 +64,21 @@ def check_eval_cfg(eval_cfg: DictConfig, task: Task | None = None) -> None:
 def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig,
                         out_dir: str | Path, method: str, seed: int, task: Task | None = None) -> dict:
     """Run every rollout in the task's env (default: Put-in-Drawer) built with ``source_cfg`` and
-    write ``out_dir/results.json``; returns the results dict."""
+    write ``out_dir/results.json``; returns the results dict. The checkpoint's SHA-256 sidecar is
+    checked first (ValueError naming a corrupt file), and finished trials of an interrupted
+    evaluation of the same checkpoint and settings are reused (``trial_journal.py``)."""
+    from dabi_exp.policy.checkpoints import sha256_of, verify_checksum
     from dabi_exp.policy.inference import load_policy
 
     task = task or default_task()
     check_eval_cfg(eval_cfg, task)
+    if Path(checkpoint).is_file():
+        corrupt = verify_checksum(checkpoint)
+        if corrupt:
+            raise ValueError(f"{checkpoint}: {corrupt}; not evaluated (retrain, or restore the file)")
     policy = load_policy(checkpoint, device=str(eval_cfg.get("device", "cpu")))
     return evaluate_policy(policy, source_cfg, eval_cfg, out_dir, method, seed, checkpoint=str(checkpoint),
-                           task=task)
+                           task=task, weights_id=sha256_of(checkpoint))
 
 
 def eval_envs(eval_cfg: DictConfig) -> int:
@@ -81,9 +88,12 @@ def eval_envs(eval_cfg: DictConfig) -> int:
 
 
 def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_dir: str | Path,
-                    method: str, seed: int, checkpoint: str = "the policy", task: Task | None = None) -> dict:
+                    method: str, seed: int, checkpoint: str = "the policy", task: Task | None = None,
+                    weights_id: str | None = None) -> dict:
     """:func:`evaluate_checkpoint` for a loaded policy (``policy(images, state)`` and, for
-    ``eval.envs`` > 1, ``policy.predict_batch(images, states)``)."""
+    ``eval.envs`` > 1, ``policy.predict_batch(images, states)``). ``weights_id`` (the checkpoint's
+    SHA-256) names the weights: with it, each finished trial is journaled as it ends and a rerun
+    rolls out only the trials the journal lacks; without it every trial runs."""
     from dabi_exp.evaluation.lockstep import run_lockstep
     from dabi_exp.policy.inference import TemporalEnsembler
     from dabi_exp.provenance import provenance
@@ -118,44 +128,74 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
         return RolloutVideo(out_dir / "videos" / f"{name}_trial{trial}.mp4", policy.camera_names,
                             camera_hz) if trial in video_trials else None
 
+    specs = [{"object": t.object_name, "trial": t.trial, "seed": t.seed, "placement": t.placement}
+             for t in plan]
+    journal = None
+    finished: dict[int, dict] = {}
+    if weights_id is not None:
+        from omegaconf import OmegaConf
+
+        from dabi_exp.evaluation.trial_journal import TrialJournal, fingerprint
+
+        def plain(c):
+            return OmegaConf.to_container(c, resolve=True) if OmegaConf.is_config(c) else c
+
+        # what the rollouts depend on; video_trials only adds files, device/envs change rounding
+        ev = {k: v for k, v in plain(eval_cfg).items() if k != "video_trials"}
+        journal = TrialJournal(out_dir, fingerprint({"weights": weights_id, "method": method, "seed": int(seed),
+                                                     "task": task.name, "source": plain(source_cfg), "eval": ev}))
+        finished = journal.load()
+        if finished:
+            log.info("Evaluation: %d of %d trials already finished in %s; rolling out the other %d",
+                     len(finished), len(specs), journal.dir, len(specs) - len(finished))
+        journal.start()
+    entries: dict[int, dict] = dict(finished)
+
+    def record_done(index: int, outcome) -> None:
+        spec = specs[index]
+        entries[index] = {"record": trial_record(outcome, spec), "inference_ms": list(outcome.inference_ms)}
+        if journal is not None:  # atomically, as it ends: a kill loses at most the running trials
+            journal.write(index, spec["object"], spec["trial"], entries[index]["record"], outcome.inference_ms)
+
+    todo = [i for i in range(len(specs)) if i not in finished]
     try:
         if objects:  # a mismatched checkpoint fails here, not as a 0 % table
             preflight(env, policy, objects[0], plan[0].seed, checkpoint=str(checkpoint))
-        bar = tqdm(total=len(objects) * trials, desc=f"evaluate {method}", unit="trial")
-        specs = [{"object": t.object_name, "trial": t.trial, "seed": t.seed, "placement": t.placement}
-                 for t in plan]
+        bar = tqdm(total=len(objects) * trials, initial=len(finished), desc=f"evaluate {method}", unit="trial")
         if n_envs > 1:
-            envs += [make_eval_env(task, source_cfg, eval_cfg) for _ in range(min(n_envs, len(specs)) - 1)]
-            for spec in specs:
+            envs += [make_eval_env(task, source_cfg, eval_cfg) for _ in range(min(n_envs, max(1, len(todo))) - 1)]
+            pending = [specs[i] for i in todo]
+            for spec in pending:
                 spec["frame_sink"] = video_of(spec["object"], spec["trial"])
 
-            def done(index, outcome):
-                sink = specs[index].get("frame_sink")
+            def done(k, outcome):
+                sink = pending[k].pop("frame_sink", None)
                 if sink is not None:
                     sink.close()
-                bar.set_postfix(object=specs[index]["object"], reached=_reached(outcome.stages), refresh=False)
+                record_done(todo[k], outcome)
+                bar.set_postfix(object=pending[k]["object"], reached=_reached(outcome.stages), refresh=False)
                 bar.update()
 
-            outcomes = run_lockstep(envs, policy, specs, make_ensembler, max_steps, stall_steps, on_done=done,
-                                    stage_order=task.stages)
+            run_lockstep(envs, policy, pending, make_ensembler, max_steps, stall_steps, on_done=done,
+                         stage_order=task.stages)
         else:
-            outcomes = []
-            for spec in specs:
+            for index in todo:
+                spec = specs[index]
                 video = video_of(spec["object"], spec["trial"])
                 outcome = run_trial(env, policy, make_ensembler(), spec["object"], spec["seed"],
                                     max_steps, stall_steps, frame_sink=video, stage_order=task.stages)
                 if video is not None:
                     video.close()
-                outcomes.append(outcome)
+                record_done(index, outcome)
                 bar.set_postfix(object=spec["object"], reached=_reached(outcome.stages), refresh=False)
                 bar.update()
         for o, name in enumerate(objects):  # specs are object-major: this object's trials in order
             obj = task.objects[name]
             entry = {"object": name, "trained": obj.trained, "label": obj.label, "trials": []}
-            for spec, outcome in zip(specs[o * trials:(o + 1) * trials], outcomes[o * trials:(o + 1) * trials]):
-                latencies.extend(outcome.inference_ms)
-                errored += outcome.error is not None
-                entry["trials"].append(trial_record(outcome, spec))
+            for index in range(o * trials, (o + 1) * trials):
+                latencies.extend(entries[index]["inference_ms"])
+                errored += "error" in entries[index]["record"]
+                entry["trials"].append(entries[index]["record"])
             results["objects"].append(entry)
         bar.close()
     finally:
@@ -181,6 +221,8 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
         "envs": len(envs),
     }
     write_results(results, out_dir / "results.json")
+    if journal is not None:
+        journal.clear()  # results.json holds every trial now
     log.info("Evaluation: %d trials in %.1f s (%.1f rollouts/min), inference %.2f ms/step mean",
              n_trials, wall, results["timing"]["rollouts_per_minute"] or 0, lat.mean())
     return results
