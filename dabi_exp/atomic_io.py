@@ -36,9 +36,13 @@ def _disk_full(e: BaseException, path: Path) -> DiskFullError | None:
         e, seen = e.__cause__ or e.__context__, seen + 1
     if e is None or isinstance(e, DiskFullError) or seen >= 8:
         return None
-    before = "the previous file is intact" if path.exists() else "no earlier version existed"
-    return DiskFullError(e.errno, f"no space left on the device while writing {path} ({before}, the partial "
-                                  f"temp file was removed): free space, then rerun the same command")
+    return disk_full_error(e.errno, path)
+
+
+def disk_full_error(code: int, path: Path) -> DiskFullError:
+    before = "the previous file is intact" if Path(path).exists() else "no earlier version existed"
+    return DiskFullError(code, f"no space left on the device while writing {path} ({before}, the partial "
+                               f"temp file was removed): free space, then rerun the same command")
 
 
 @contextmanager

@@ -102,3 +102,92 @@ def test_kill_during_save_leaves_an_intact_checkpoint(tmp_path):
     assert checkpoint_problem(path) is None  # its SHA-256 sidecar matches whenever the kill came
     clean_leftovers(tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["last.ckpt", "last.ckpt.sha256"]
+
+
+def _fake_ckpt(step):
+    return {"global_step": step, "state_dict": {"w": torch.full((64,), float(step))}, "loops": {},
+            "optimizer_states": []}
+
+
+def test_flipped_bytes_are_named_and_resume_falls_back_to_the_newest_intact(tmp_path, caplog):
+    from dabi_exp.policy.checkpoints import sidecar
+
+    atomic_torch_save(_fake_ckpt(3), tmp_path / "best-3.ckpt")
+    atomic_torch_save(_fake_ckpt(5), tmp_path / "step_5.ckpt")
+    atomic_torch_save(_fake_ckpt(8), tmp_path / "last.ckpt")
+    assert sidecar(tmp_path / "last.ckpt").read_text().split()[1] == "last.ckpt"  # sha256sum format
+    data = bytearray((tmp_path / "last.ckpt").read_bytes())
+    data[-200] ^= 0x01  # one bit, same size: torch.load may well still read it
+    (tmp_path / "last.ckpt").write_bytes(bytes(data))
+    assert "corrupt: SHA-256" in checkpoint_problem(tmp_path / "last.ckpt")
+    with caplog.at_level(logging.WARNING):
+        assert pick_resume_checkpoint(tmp_path) == tmp_path / "step_5.ckpt"
+    assert "last.ckpt: corrupt: SHA-256" in caplog.text and "step_5.ckpt (step 5)" in caplog.text
+
+
+def test_a_kill_between_sidecar_and_rename_leaves_a_matching_pair(tmp_path, monkeypatch):
+    from dabi_exp.policy import checkpoints as ck
+
+    path = tmp_path / "last.ckpt"
+    atomic_torch_save(_fake_ckpt(1), path)
+    real_replace = os.replace
+
+    def killed(src, dst):
+        if str(dst) == str(path):  # the sidecar already lists both hashes; this rename never happens
+            raise KeyboardInterrupt
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(ck.os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        atomic_torch_save(_fake_ckpt(2), path)
+    monkeypatch.setattr(ck.os, "replace", real_replace)
+    assert checkpoint_problem(path) is None and len(ck.recorded_hashes(path)) == 2
+    assert torch.load(path, weights_only=True)["global_step"] == 1
+
+
+@pytest.mark.parametrize("where", ["write", "fsync"])
+def test_a_full_disk_during_a_checkpoint_keeps_the_previous_one_and_says_so(tmp_path, monkeypatch, where):
+    import errno
+
+    from dabi_exp.atomic_io import DiskFullError
+
+    path = tmp_path / "last.ckpt"
+    atomic_torch_save(_fake_ckpt(1), path)
+    before = path.read_bytes()
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    if where == "fsync":
+        monkeypatch.setattr(os, "fsync", full)
+    else:
+        monkeypatch.setattr(torch, "save", lambda obj, f: (f.write(b"x" * 100), full()))
+    with pytest.raises(DiskFullError, match=r"no space left on the device while writing .*last\.ckpt.*"
+                                            r"the previous file is intact"):
+        atomic_torch_save(_fake_ckpt(2), path)
+    monkeypatch.undo()
+    assert path.read_bytes() == before and checkpoint_problem(path) is None
+    clean_leftovers(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["last.ckpt", "last.ckpt.sha256"]
+
+
+def test_a_full_disk_during_a_results_write_keeps_the_previous_results(tmp_path, monkeypatch):
+    import errno
+    import json
+
+    from dabi_exp.atomic_io import DiskFullError
+    from dabi_exp.results import write_results
+
+    path = tmp_path / "eval" / "results.json"
+    old = {"method": "dabi", "seed": 0, "objects": []}
+    write_results(old, path)
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)  # where a full disk shows up for buffered writes
+    with pytest.raises(DiskFullError, match=r"results\.json \(the previous file is intact"):
+        write_results({**old, "seed": 1}, path)
+    monkeypatch.undo()
+    assert json.loads(path.read_text()) == old
+    assert [p.name for p in path.parent.iterdir()] == ["results.json"]

@@ -26,7 +26,7 @@ import lightning.pytorch as pl
 import torch
 from lightning.fabric.plugins.io.torch_io import TorchCheckpointIO
 
-from dabi_exp.atomic_io import _fsync_dir, atomic_file, atomic_write_text
+from dabi_exp.atomic_io import DiskFullError, _fsync_dir, atomic_file, atomic_write_text, disk_full_error
 
 log = logging.getLogger(__name__)
 
@@ -109,9 +109,13 @@ def atomic_torch_save(obj: Any, path: str | Path) -> Path:
     # the temp file is written, fsynced and renamed onto a second temp name; publish() then puts
     # it in place with the sidecar (atomic_file alone would rename it straight onto `path`)
     staged = path.with_name(f"{TMP_PREFIX}{path.name}.staged{TMP_SUFFIX}")
-    with atomic_file(staged, prefix=TMP_PREFIX + path.name + ".", suffix=TMP_SUFFIX) as f:
-        torch.save(obj, f)
-    return publish(staged, path)
+    try:
+        with atomic_file(staged, prefix=TMP_PREFIX + path.name + ".", suffix=TMP_SUFFIX) as f:
+            torch.save(obj, f)
+        return publish(staged, path)
+    except DiskFullError as e:  # name the checkpoint, not its temp file or sidecar
+        staged.unlink(missing_ok=True)
+        raise disk_full_error(e.errno, path) from e
 
 
 class AtomicCheckpointIO(TorchCheckpointIO):
@@ -121,6 +125,10 @@ class AtomicCheckpointIO(TorchCheckpointIO):
         if storage_options is not None:
             raise TypeError("AtomicCheckpointIO does not take storage_options")
         atomic_torch_save(checkpoint, path)
+
+    def remove_checkpoint(self, path) -> None:  # ModelCheckpoint dropping an older best-*.ckpt
+        super().remove_checkpoint(path)
+        sidecar(path).unlink(missing_ok=True)
 
 
 class ProvenanceCallback(pl.Callback):
@@ -185,6 +193,9 @@ def pick_resume_checkpoint(ckpt_dir: str | Path, preferred: str = "last.ckpt") -
     if candidates:
         problem = checkpoint_problem(first)
         if problem is None:
+            if not sidecar(first).is_file():
+                log.warning("Resume: %s has no SHA-256 sidecar (written before checksums existed): "
+                            "resuming from it unverified", first)
             return first
         bad.append(f"{first.name}: {problem}")
     intact = []
