@@ -60,8 +60,14 @@ def evaluate(cfg: DictConfig) -> dict:
 
 @hydra.main(config_path="conf", config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    from dabi_exp import preemption
+
+    preemption.install()  # SIGTERM/SIGUSR1/SIGUSR2: stop between trials, exit for requeue
     try:
         evaluate(cfg)
+    except preemption.Preempted as e:  # finished trials are journaled: the same command resumes
+        log.warning("%s", e)
+        sys.exit(preemption.REQUEUE_EXIT)
     except (RecordingError, ValueError) as e:
         log.error("%s", e)
         sys.exit(2)

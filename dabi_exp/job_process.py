@@ -33,6 +33,22 @@ class JobFailed(RuntimeError):
     """The job's process failed or was killed; the message says how and where its log is."""
 
 
+class JobPreempted(JobFailed):
+    """The job's process got a preemption signal, checkpointed and exited for requeue."""
+
+
+def _submitit_requeue_signal() -> int | None:
+    """The signal submitit's own handler requeues the job on, when this is a submitit job."""
+    if "SUBMITIT_EXECUTOR" not in os.environ and "SUBMITIT_FOLDER" not in os.environ:
+        return None
+    try:
+        import submitit
+
+        return int(submitit.JobEnvironment._usr_sig())
+    except Exception:  # noqa: BLE001 - not inside a submitit job after all
+        return None
+
+
 def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None,
                     log_file: str | Path | None) -> None:
     """Run :func:`dabi_exp.pipeline.run_pipeline` for ``cfg`` in a child process and wait."""
@@ -46,14 +62,47 @@ def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | N
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     cmd = [sys.executable, "-m", "dabi_exp.job_process", str(cfg_file), str(run_dir),
            str(parallel_jobs or 0), str(log_file or ""), str(err_file)]
+    from dabi_exp.preemption import REQUEUE_EXIT, SIGNALS
+
     proc = subprocess.Popen(cmd, env=env)
+    # A preemption signal to this (launcher) process goes to the job process, which checkpoints and
+    # exits with REQUEUE_EXIT; only then does the launcher's own handler (submitit's requeue) run.
+    received: list[tuple[int, object]] = []
+    previous = {}
+
+    def forward(signum, frame):
+        received.append((signum, frame))
+        if proc.poll() is None:
+            proc.send_signal(signum)
+
+    for sig in SIGNALS:
+        try:
+            previous[sig] = signal.signal(sig, forward)
+        except ValueError:  # not the main thread (a threaded launcher): the job gets signals directly
+            break
     try:
         code = proc.wait()
     except BaseException:  # the launcher is being stopped: take the job down with it
         proc.kill()
         proc.wait()
         raise
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     where = f"; its log: {log_file}" if log_file else ""
+    if code == REQUEUE_EXIT:
+        detail = err_file.read_text(encoding="utf-8").strip() if err_file.is_file() else "preempted"
+        log.warning("%s", detail)
+        # let the launcher requeue it: the handler the signal had here (submitit's), or submitit's
+        # requeue signal when the job process alone was signalled
+        for signum, frame in received[:1]:
+            handler = previous.get(signum)
+            if callable(handler):
+                handler(signum, frame)
+        requeue = _submitit_requeue_signal()
+        if requeue is not None and not received:
+            os.kill(os.getpid(), requeue)
+        raise JobPreempted(detail + where)
     if code < 0:
         name = signal.Signals(-code).name if -code in signal.Signals._value2member_map_ else str(-code)
         msg = (f"job process {proc.pid} was killed by {name}"
@@ -78,8 +127,11 @@ def _child(cfg_file: str, run_dir: str, parallel_jobs: str, log_file: str, err_f
     for h in handlers:
         h.setFormatter(fmt)
         root.addHandler(h)
+    from dabi_exp import preemption
     from dabi_exp.pipeline import run_pipeline
     from dabi_exp.recording import RecordingError
+
+    preemption.install()  # SIGTERM/SIGUSR1/SIGUSR2: checkpoint, then exit with REQUEUE_EXIT
 
     def fail(msg: str) -> None:
         Path(err_file).write_text(msg + "\n", encoding="utf-8")
@@ -87,6 +139,10 @@ def _child(cfg_file: str, run_dir: str, parallel_jobs: str, log_file: str, err_f
     try:
         cfg = OmegaConf.load(cfg_file)
         run_pipeline(cfg, run_dir, parallel_jobs=int(parallel_jobs) or None)
+    except preemption.Preempted as e:
+        log.warning("%s", e)
+        fail(str(e))
+        return preemption.REQUEUE_EXIT
     except (RecordingError, ValueError) as e:  # a config or data error: the message says it all
         log.error("%s", e)
         fail(f"{type(e).__name__}: {e}")

@@ -21,6 +21,8 @@ log = logging.getLogger(__name__)
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    from dabi_exp import preemption
+
     hc = HydraConfig.get()
     try:
         if hc.mode.name == "MULTIRUN":  # a killed job must fail alone (see dabi_exp.job_process)
@@ -32,7 +34,11 @@ def main(cfg: DictConfig) -> None:
             run_job_process(cfg, hc.runtime.output_dir, launcher_jobs(),
                             OmegaConf.select(hc, "job_logging.handlers.file.filename"))
         else:
+            preemption.install()  # SIGTERM/SIGUSR1/SIGUSR2: checkpoint, then exit for requeue
             run_pipeline(cfg, hc.runtime.output_dir)
+    except preemption.Preempted as e:  # state on disk: the same command resumes it
+        log.warning("%s", e)
+        sys.exit(preemption.REQUEUE_EXIT)
     except (RecordingError, ValueError) as e:
         # a config or data error: say what is wrong, no traceback (in a sweep, Hydra records the
         # failed job and goes on with the others)

@@ -28,6 +28,7 @@ def job_data(n_val: int):
 
 def main(run_dir: str, max_steps: str, every: str, n_val: str) -> None:
     torch.set_num_threads(1)  # the thread count is part of "the same command"
+    from dabi_exp import preemption
     from dabi_exp.policy import train_policy
     from dabi_exp.policy.metrics_logger import MetricsCSVLogger
 
@@ -38,7 +39,12 @@ def main(run_dir: str, max_steps: str, every: str, n_val: str) -> None:
         print(f"step {step}", flush=True)
 
     MetricsCSVLogger.log_metrics = tell
-    train_policy(job_cfg(int(max_steps), int(every)), job_data(int(n_val)), Path(run_dir), resume=True)
+    preemption.install()  # as the apps do (train.py, job_process.py)
+    try:
+        train_policy(job_cfg(int(max_steps), int(every)), job_data(int(n_val)), Path(run_dir), resume=True)
+    except preemption.Preempted as e:
+        print(e, flush=True)
+        sys.exit(preemption.REQUEUE_EXIT)
     print("done", flush=True)
 
 

@@ -179,7 +179,11 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
             run_lockstep(envs, policy, pending, make_ensembler, max_steps, stall_steps, on_done=done,
                          stage_order=task.stages)
         else:
+            from dabi_exp import preemption
+
             for index in todo:
+                # a preemption signal stops the evaluation between trials (the finished ones are journaled)
+                preemption.check(f"{len(entries)} of {len(specs)} trials are journaled in {out_dir / 'trials'}")
                 spec = specs[index]
                 video = video_of(spec["object"], spec["trial"])
                 outcome = run_trial(env, policy, make_ensembler(), spec["object"], spec["seed"],

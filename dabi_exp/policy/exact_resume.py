@@ -242,17 +242,23 @@ class CadenceCheckpoint(pl.Callback):
         self.path, self.every = Path(path), every
         self.pending = self.path.with_name(f"{TMP_PREFIX}{self.path.name}.pending{TMP_SUFFIX}")
         self._has_pending = False
-        self.force = False  # set by a preemption request: save at this batch's end whatever the cadence
+        self.saved_step: int | None = None
 
     def due(self, trainer) -> bool:
-        return self.force or bool(self.every and trainer.global_step % self.every == 0)
+        from dabi_exp import preemption
+
+        return bool(preemption.requested()) or bool(self.every and trainer.global_step % self.every == 0)
+
+    def on_train_start(self, trainer, pl_module) -> None:
+        from dabi_exp import preemption
+
+        preemption.install()  # over Lightning's SIGTERM handler (restored when fit ends)
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
         if not self.due(trainer) or validation_follows(trainer):
             return
         trainer.save_checkpoint(str(self.pending))
         self._has_pending = True
-        self.force = False
 
     def publish_pending(self, trainer) -> None:
         from .checkpoints import publish
@@ -261,12 +267,25 @@ class CadenceCheckpoint(pl.Callback):
             if trainer.is_global_zero:
                 publish(self.pending, self.path)
             self._has_pending = False
+            self.saved_step = trainer.global_step
 
     def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
+        from dabi_exp import preemption
+
         self.publish_pending(trainer)
+        # stop only where last.ckpt holds this very state: published just now, or written by
+        # ModelCheckpoint at the validation that just ended; else train on to this batch's end
+        if preemption.requested() and trainer.global_step in (self.saved_step, *_validation_saves(trainer)):
+            preemption.check(f"{self.path} holds step {trainer.global_step}")
 
     def on_train_end(self, trainer, pl_module) -> None:
         self.publish_pending(trainer)
 
     def on_exception(self, trainer, pl_module, exception) -> None:
         self.publish_pending(trainer)
+
+
+def _validation_saves(trainer) -> list[int]:
+    # ModelCheckpoint(save_last=True) records the step it last saved at (private, stable in 2.x)
+    return [cb._last_global_step_saved for cb in trainer.checkpoint_callbacks
+            if getattr(cb, "save_last", False) and hasattr(cb, "_last_global_step_saved")]

@@ -9,6 +9,7 @@ from typing import Any
 import lightning.pytorch as pl
 import torch
 from lightning.fabric.utilities.exceptions import MisconfigurationException
+from lightning.pytorch.utilities.exceptions import SIGTERMException
 from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from omegaconf import DictConfig, OmegaConf
 
@@ -206,8 +207,13 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
     module.lr_schedule = (protocol.schedule, budget.planned_steps)
     # weights_only: a checkpoint is code under full unpickling; ours hold tensors + plain containers
     val = datamodule.val_dataloader() if has_val else None
-    trainer.fit(module, train_dataloaders=loader, val_dataloaders=val,
-                ckpt_path=str(resume_from) if resume_from else None, weights_only=True)
+    try:
+        trainer.fit(module, train_dataloaders=loader, val_dataloaders=val,
+                    ckpt_path=str(resume_from) if resume_from else None, weights_only=True)
+    except SIGTERMException:  # Lightning's own SIGTERM path (a signal before our handler took over)
+        from dabi_exp.preemption import Preempted
+
+        raise Preempted(f"preempted by SIGTERM: the rerun resumes from {last}") from None
     # ModelCheckpoint saves last.ckpt at validation / epoch ends; max_steps can stop between them.
     # Save the final state explicitly so last.ckpt is always the trained policy (all ranks call).
     # A rerun of a job killed after training (e.g. during evaluation) trains nothing: its

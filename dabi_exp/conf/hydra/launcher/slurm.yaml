@@ -5,6 +5,15 @@ defaults:
   - submitit_slurm
 
 timeout_min: 720
+# Preemption and time limits (README "Faults"): Slurm signals the job signal_delay_s seconds
+# before its time limit (SIGUSR2, submitit's default); the job writes last.ckpt at the end of the
+# running step (plus a validation in progress) or between evaluation trials, exits with status
+# 75, and submitit requeues it: the requeued job resumes bit-exactly. Keep signal_delay_s above one
+# training step + one validation + one checkpoint write (or one evaluation trial).
+signal_delay_s: 300
+# How many time-limit requeues a job may take before it is left failed (a preemption by the
+# cluster, SIGTERM, is requeued by Slurm itself and does not count).
+max_num_timeout: 20
 nodes: 1
 tasks_per_node: 1
 gpus_per_node: 1
