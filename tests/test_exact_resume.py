@@ -31,6 +31,9 @@ def outcome(run: Path) -> dict:
     """What must not change: every metrics row, the final weights, which checkpoint was best."""
     last = torch.load(run / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True)
     best = sorted(p.name for p in (run / "checkpoints").glob("best-*.ckpt"))
+    ckpts = {p.name for p in (run / "checkpoints").glob("*.ckpt")}
+    sides = {p.name[: -len(".sha256")] for p in (run / "checkpoints").glob("*.sha256")}
+    assert sides == ckpts, f"{run}: checkpoints and SHA-256 sidecars differ: {sorted(ckpts ^ sides)}"
     return {"metrics": (run / "metrics.csv").read_text(), "step": last["global_step"],
             "weights": last["state_dict"], "best": best}
 

@@ -119,3 +119,10 @@ def test_a_job_restored_from_the_study_archive_is_skipped(tmp_path):
     # a job of another experiment restored under the same name is still refused, not skipped
     with pytest.raises(ValueError, match="holds another experiment"):
         plan_run(_job(["augment=forward"]), fresh / "dabi_s0_2")
+
+
+def test_the_checkpoint_cadence_is_how_not_what(tmp_path):
+    # resume is bit-exact, so a rerun may checkpoint more or less often and still skip or resume
+    write_resolved_config(_job(), tmp_path)
+    _finish(tmp_path)
+    assert plan_run(_job(["trainer.checkpoint_every_n_steps=100"]), tmp_path) == SKIP
