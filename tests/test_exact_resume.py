@@ -47,7 +47,7 @@ def assert_same(got: dict, want: dict, where: str) -> None:
         assert torch.equal(got["weights"][k], v), f"{where}: {k} differs"
 
 
-@pytest.mark.parametrize("n_val", [4, 0], ids=["with-val", "no-val"])
+@pytest.mark.parametrize("n_val", [4, pytest.param(0, marks=pytest.mark.slow)], ids=["with-val", "no-val"])
 def test_resume_from_every_published_checkpoint_is_bit_exact(tmp_path, monkeypatch, n_val):
     run, snaps = tmp_path / "run", []
     publish = ckpt_module.publish

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 import torch
 
 from dabi_exp.preemption import REQUEUE_EXIT
@@ -33,6 +34,7 @@ def _signalled_run(run, sig, after_rows, timeout=300):
     return proc.returncode, out, err, last_step, took
 
 
+@pytest.mark.slow  # three job processes (~30-40 s on 2 idle cores): over the default suite's budget
 def test_a_signal_checkpoints_exits_for_requeue_and_the_rerun_resumes_exactly(tmp_path):
     ref = tmp_path / "ref"
     # checkpoint cadence 50 > max_steps: only the signals (and validations) write last.ckpt
