@@ -69,12 +69,13 @@ def test_lockstep_equals_sequential(cfg, tmp_path):
         evaluate_policy(policy, cfg.source, cfg.eval, tmp_path / f"envs{envs}", method="m", seed=0)
         seen[envs] = sorted(policy.seen[1:])  # [0]: the preflight call
         runs[envs] = json.loads((tmp_path / f"envs{envs}" / "results.json").read_text())
-        if envs > 1:
-            assert max(policy.batch_sizes) == 3  # one call answered three trials
+        if envs > 1:  # one call answers three trials, padded to 3 rows when fewer run
+            assert set(policy.batch_sizes) == {3}
     assert runs[3]["timing"]["envs"] == 3 and runs[1]["timing"]["envs"] == 1
     assert without_wall_clock(runs[1]) == without_wall_clock(runs[3])
-    # every env saw exactly the observations of the sequential run (no row mixed up between envs)
-    assert seen[1] == seen[3] and len(set(seen[1])) > len(seen[1]) // 2
+    # every env saw exactly the observations of the sequential run (no row mixed up between envs;
+    # the padding rows repeat a running trial's observation)
+    assert set(seen[1]) == set(seen[3]) and len(set(seen[1])) > len(seen[1]) // 2
     trials = [t for o in runs[1]["objects"] for t in o["trials"]]
     assert len(trials) == 4 and len({t["steps"] for t in trials} | {0}) >= 2  # the trials really ran
 

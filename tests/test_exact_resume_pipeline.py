@@ -22,8 +22,8 @@ ARGS = ["experiment=table2_smoke", "augment=dabi", "threads=1", "trainer.max_ste
         "eval.objects=[foam_ball,bottle_cap]", "eval.trials=3", "eval.max_seconds=1"]
 
 
-def _cmd(run):
-    return [sys.executable, "-m", "dabi_exp.train", *ARGS, f"hydra.run.dir={run}"]
+def _cmd(run, envs):
+    return [sys.executable, "-m", "dabi_exp.train", *ARGS, f"eval.envs={envs}", f"hydra.run.dir={run}"]
 
 
 def _rows(run: Path) -> int:
@@ -50,27 +50,28 @@ def _kill_when(cmd, env, ready, rng, timeout=1800) -> bool:
     return alive
 
 
-def test_a_job_killed_in_training_and_in_evaluation_ends_as_if_never_interrupted(tmp_path):
+@pytest.mark.parametrize("envs", [1, 4])  # 4: lock-step, 6 trials on 4 envs, padded calls
+def test_a_job_killed_in_training_and_in_evaluation_ends_as_if_never_interrupted(tmp_path, envs):
     seed = random.SystemRandom().randrange(1 << 30)
     rng = random.Random(seed)
     env = {**os.environ, "DABI_CACHE": str(tmp_path / "cache"), "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     ref = tmp_path / "ref"
-    done = subprocess.run(_cmd(ref), cwd=REPO, env=env, capture_output=True, text=True, timeout=3600)
+    done = subprocess.run(_cmd(ref, envs), cwd=REPO, env=env, capture_output=True, text=True, timeout=3600)
     assert done.returncode == 0, done.stderr[-3000:]
     total_rows = _rows(ref)
     run = tmp_path / "killed"
     landed = []
     for _ in range(3):  # inside training: after a random number of metrics rows
         r = rng.randint(1, total_rows - 1)
-        landed.append(("train", r, _kill_when(_cmd(run), env, lambda r=r: _rows(run) >= r, rng)))
+        landed.append(("train", r, _kill_when(_cmd(run, envs), env, lambda r=r: _rows(run) >= r, rng)))
     for _ in range(3):  # inside evaluation: after a random number of finished trials
         k = rng.randint(0, 5)
-        landed.append(("eval", k, _kill_when(_cmd(run), env, lambda k=k: (run / "eval" / "trials").is_dir()
+        landed.append(("eval", k, _kill_when(_cmd(run, envs), env, lambda k=k: (run / "eval" / "trials").is_dir()
                                               and _trials(run) >= k, rng)))
-    assert sum(alive for *_, alive in landed) >= 5, f"kill seed {seed}: {landed}"
-    done = subprocess.run(_cmd(run), cwd=REPO, env=env, capture_output=True, text=True, timeout=3600)
+    assert sum(alive for *_, alive in landed) >= 5, f"envs {envs}, kill seed {seed}: {landed}"
+    done = subprocess.run(_cmd(run, envs), cwd=REPO, env=env, capture_output=True, text=True, timeout=3600)
     assert done.returncode == 0, done.stderr[-3000:]
-    where = f"kill seed {seed}: {landed}"
+    where = f"envs {envs}, kill seed {seed}: {landed}"
     assert (run / "metrics.csv").read_text() == (ref / "metrics.csv").read_text(), where
     got = json.loads((run / "eval" / "results.json").read_text())
     want = json.loads((ref / "eval" / "results.json").read_text())

@@ -94,6 +94,7 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     ``eval.envs`` > 1, ``policy.predict_batch(images, states)``). ``weights_id`` (the checkpoint's
     SHA-256) names the weights: with it, each finished trial is journaled as it ends and a rerun
     rolls out only the trials the journal lacks; without it every trial runs."""
+    from dabi_exp import preemption
     from dabi_exp.evaluation.lockstep import run_lockstep
     from dabi_exp.policy.inference import TemporalEnsembler
     from dabi_exp.provenance import provenance
@@ -158,12 +159,14 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
             journal.write(index, spec["object"], spec["trial"], entries[index]["record"], outcome.inference_ms)
 
     todo = [i for i in range(len(specs)) if i not in finished]
+    # the batched call's row count, fixed by the evaluation set (not by what a resumed run has left)
+    batch_rows = min(n_envs, max(1, len(specs)))
     try:
         if objects:  # a mismatched checkpoint fails here, not as a 0 % table
             preflight(env, policy, objects[0], plan[0].seed, checkpoint=str(checkpoint))
         bar = tqdm(total=len(objects) * trials, initial=len(finished), desc=f"evaluate {method}", unit="trial")
         if n_envs > 1:
-            envs += [make_eval_env(task, source_cfg, eval_cfg) for _ in range(min(n_envs, max(1, len(todo))) - 1)]
+            envs += [make_eval_env(task, source_cfg, eval_cfg) for _ in range(min(batch_rows, max(1, len(todo))) - 1)]
             pending = [specs[i] for i in todo]
             for spec in pending:
                 spec["frame_sink"] = video_of(spec["object"], spec["trial"])
@@ -175,12 +178,15 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
                 record_done(todo[k], outcome)
                 bar.set_postfix(object=pending[k]["object"], reached=_reached(outcome.stages), refresh=False)
                 bar.update()
+                # a preemption signal stops here, the trial just ended journaled; the trials still
+                # running are rolled out again on resume, to the same result (padded batches)
+                preemption.check(f"{len(entries)} of {len(specs)} trials are journaled in {out_dir / 'trials'}")
 
+            # every call padded to batch_rows: a trial's result does not depend on its batch-mates,
+            # so a resumed evaluation (fewer trials left) equals an uninterrupted one
             run_lockstep(envs, policy, pending, make_ensembler, max_steps, stall_steps, on_done=done,
-                         stage_order=task.stages)
+                         stage_order=task.stages, batch_rows=batch_rows)
         else:
-            from dabi_exp import preemption
-
             for index in todo:
                 # a preemption signal stops the evaluation between trials (the finished ones are journaled)
                 preemption.check(f"{len(entries)} of {len(specs)} trials are journaled in {out_dir / 'trials'}")
@@ -222,7 +228,7 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
         "camera_period_ms": round(1e3 / camera_hz, 3),
         # lock-step envs: with N > 1 one batched policy call answers N trials, and each trial's
         # inference time is that whole call
-        "envs": len(envs),
+        "envs": batch_rows,
     }
     write_results(results, out_dir / "results.json")
     if journal is not None:

@@ -8,6 +8,12 @@ depends only on its own observations and the policy's answers: with a policy who
 equal its single answers, results are identical to sequential evaluation, trial for trial. A
 neural policy's batched matmuls may round differently (~1e-6), which can move a trajectory
 slightly; that is why ``eval.envs`` defaults to 1.
+
+``batch_rows`` pads every batched call to that many rows (copies of the first running trial's
+input, their answers dropped). On CPU at a fixed thread count a row's answer then depends on its
+own input only, not on which trials share the call nor on its position (checked bit for bit by
+``tests/test_eval_resume_lockstep.py``), so a trial's trajectory does not depend on the schedule:
+an evaluation resumed with fewer trials left equals an uninterrupted one, trial for trial.
 """
 
 from __future__ import annotations
@@ -24,13 +30,16 @@ from dabi_exp.evaluation.rollout import TrialOutcome, TrialRun
 def run_lockstep(envs: Sequence, policy, trials: Sequence[dict], make_ensembler: Callable[[], object],
                  max_steps: int, stall_steps: int | None = None,
                  on_done: Callable[[int, TrialOutcome], None] | None = None,
-                 stage_order: Sequence[str] | None = None) -> list[TrialOutcome]:
+                 stage_order: Sequence[str] | None = None, batch_rows: int | None = None) -> list[TrialOutcome]:
     """Run ``trials`` (dicts with ``object``, ``seed`` and optional ``frame_sink``) on ``envs``,
     each env taking the next waiting trial when its current one ends; returns the outcomes in the
     order of ``trials``. ``policy.predict_batch(images [B, n, 3, H, W], states [B, 15])`` answers
-    every running trial at once; ``on_done(index, outcome)`` is called as trials finish."""
+    every running trial at once; ``on_done(index, outcome)`` is called as trials finish.
+    ``batch_rows`` (>= len(envs)): pad each call to this many rows, see the module docstring."""
     if not envs:
         raise ValueError("run_lockstep needs at least one env")
+    if batch_rows is not None and batch_rows < len(envs):
+        raise ValueError(f"batch_rows ({batch_rows}) must be at least the number of envs ({len(envs)})")
     waiting = deque(enumerate(trials))
     slots: list[tuple[int, TrialRun] | None] = [None] * len(envs)
     outcomes: list[TrialOutcome | None] = [None] * len(trials)
@@ -57,7 +66,12 @@ def run_lockstep(envs: Sequence, policy, trials: Sequence[dict], make_ensembler:
             break
         queries = [slots[slot][1].query(policy.camera_names) for slot in active]
         t0 = time.perf_counter()
-        chunks = policy.predict_batch(np.stack([q[0] for q in queries]), np.stack([q[1] for q in queries]))
+        images, states = np.stack([q[0] for q in queries]), np.stack([q[1] for q in queries])
+        pad = (batch_rows or 0) - len(active)
+        if pad > 0:  # the same call shape every step, whatever is still running
+            images = np.concatenate([images, np.repeat(images[:1], pad, axis=0)])
+            states = np.concatenate([states, np.repeat(states[:1], pad, axis=0)])
+        chunks = policy.predict_batch(images, states)[: len(active)]
         call = time.perf_counter() - t0  # every running trial waited for the whole batched call
         for slot, chunk in zip(active, chunks):
             slots[slot][1].advance(chunk, call)
