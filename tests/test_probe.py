@@ -70,9 +70,18 @@ def test_footprint_grows_with_the_framed_overhead_camera():
     assert "overhead:" in describe_footprint(b)
 
 
-def test_probe_app_names_a_dir_that_is_no_run(tmp_path, capsys):
-    from dabi_exp.probe import main
+def test_probe_app_names_a_checkpoint_that_is_no_run_s(tmp_path):
+    from omegaconf import OmegaConf
 
-    assert main([str(tmp_path)]) == 2
-    assert "config_resolved.yaml" in capsys.readouterr().err
+    from dabi_exp.probe import probe
+
+    cfg = OmegaConf.create({"checkpoint": str(tmp_path / "missing.ckpt"), "recordings": None, "threads": 1})
+    with pytest.raises(ValueError, match=r"checkpoint=.*missing\.ckpt: no such file"):
+        probe(cfg)
+    loose = tmp_path / "checkpoints" / "last.ckpt"
+    loose.parent.mkdir()
+    loose.write_bytes(b"not used")
+    cfg.checkpoint = str(loose)
+    with pytest.raises(ValueError, match="config_resolved.yaml"):
+        probe(cfg)
     assert not (tmp_path / "probe.json").exists()
