@@ -26,7 +26,7 @@ def peak_rss_bytes() -> int:
 def child(root: str, mode: str) -> dict:
     from dabi_exp.augment import Dabi
     from dabi_exp.data import AugmentedDataset
-    from dabi_exp.recording import load_dataset
+    from dabi_exp.formats.recording import load_dataset
 
     episodes = load_dataset(root)
     raw = sum(np.asarray(c.frames).nbytes if not isinstance(c.frames, np.memmap) else c.frames.nbytes

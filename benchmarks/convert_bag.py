@@ -22,13 +22,13 @@ import numpy as np
 import pyarrow.parquet as pq
 from hydra import compose, initialize_config_dir
 
-import dabi_exp
-from dabi_exp.convert import convert
-from dabi_exp.convert.ros2_writer import write_episode_bag
-from dabi_exp.recording import load_dataset
+from dabi_exp.util.config_dir import CONF_DIR
+from dabi_exp.formats.convert import convert
+from dabi_exp.formats.ros2_writer import write_episode_bag
+from dabi_exp.formats.recording import load_dataset
 from dabi_exp.source.synthetic import synthetic_episode
 
-CONF = str(Path(dabi_exp.__file__).parent / "conf")
+CONF = str(CONF_DIR)
 
 
 def cfg(*overrides):

@@ -26,7 +26,7 @@ def main() -> None:
     torch.set_num_threads(1)
     from dabi_exp.augment import Dabi
     from dabi_exp.data import AugmentedDataset, DabiDataModule
-    from dabi_exp.recording import load_dataset
+    from dabi_exp.formats.recording import load_dataset
     from dabi_exp.source.synthetic import write_synthetic_dataset
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -17,8 +17,8 @@ import time
 import numpy as np
 from omegaconf import OmegaConf
 
-from dabi_exp.conf import CONF_DIR
-from dabi_exp.objects import ALL_OBJECTS, STAGES
+from dabi_exp.util.config_dir import CONF_DIR
+from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS, STAGES
 from dabi_exp.source.sim.teleop import Teleop
 
 

@@ -18,8 +18,8 @@ from pathlib import Path
 import pybullet as p
 from omegaconf import OmegaConf
 
-from dabi_exp.conf import CONF_DIR
-from dabi_exp.recording import save_episode
+from dabi_exp.util.config_dir import CONF_DIR
+from dabi_exp.formats.recording import save_episode
 from dabi_exp.source.sim.recorder import to_episode
 from dabi_exp.source.sim.rig import home_channels
 from dabi_exp.source.sim.teleop import Teleop, force_ratio, tracking_error

@@ -206,7 +206,7 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
 
     from dabi_exp.data import DabiDataModule
     from dabi_exp.policy.inference import BiActPolicy, TemporalEnsembler
-    from dabi_exp.recording import load_dataset
+    from dabi_exp.formats.recording import load_dataset
     from dabi_exp.source import prepare_recordings
     from dabi_exp.source.sim import env as env_mod, scene as scene_mod
 
@@ -224,7 +224,7 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
             root = prepare_recordings(cfg.source, cache or (tmp / "cache"), progress=False)
         run_dir = tmp / "run"
         run_dir.mkdir()
-        from dabi_exp.pipeline import build_augmenter
+        from dabi_exp.run.pipeline import build_augmenter
         from dabi_exp.policy.training import train_policy
 
         with CLOCK.section("train.setup"):

@@ -26,7 +26,7 @@ import torch
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
-from dabi_exp.conf import CONF_DIR
+from dabi_exp.util.config_dir import CONF_DIR
 from dabi_exp.policy import BiActLightningModule, BiActPolicy
 from dabi_exp.source.synthetic import synthetic_episode
 
@@ -75,7 +75,7 @@ def make_datamodule(chunk_size: int, on_disk: bool, tmp: Path):
 
     episodes = [synthetic_episode(duration=2.0, image_shape=IMAGE_SHAPE, seed=i) for i in range(5)]
     if on_disk:
-        from dabi_exp.recording import load_dataset, save_episode, write_dataset_info
+        from dabi_exp.formats.recording import load_dataset, save_episode, write_dataset_info
 
         write_dataset_info(tmp, robot_hz=1000, cameras={"overhead": 100, "gripper": 100})
         for i, ep in enumerate(episodes):

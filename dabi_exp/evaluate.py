@@ -12,7 +12,8 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from dabi_exp.recording import RecordingError
+from dabi_exp.formats.recording import RecordingError
+from dabi_exp.util.config_dir import CONF_DIR
 
 log = logging.getLogger(__name__)
 
@@ -24,10 +25,10 @@ def run_dir_of(checkpoint: Path) -> Path | None:
 
 
 def evaluate(cfg: DictConfig) -> dict:
-    from dabi_exp.config_values import check_seed, check_threads
+    from dabi_exp.util.config_values import check_seed, check_threads
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
     from dabi_exp.report import run_table
-    from dabi_exp.task import Task, check_env_source, env_source_cfg
+    from dabi_exp.tasks.seam import Task, check_env_source, env_source_cfg
 
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
@@ -48,7 +49,7 @@ def evaluate(cfg: DictConfig) -> dict:
     out_dir = Path(str(cfg.out_dir)) if cfg.out_dir else (run / "eval" if run else checkpoint.parent / "eval")
     import torch
 
-    from dabi_exp.threads import job_threads, launcher_jobs
+    from dabi_exp.run.threads import job_threads, launcher_jobs
 
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
     results = evaluate_checkpoint(checkpoint, source_cfg, cfg.eval, out_dir, method=method, seed=int(cfg.seed),
@@ -58,9 +59,9 @@ def evaluate(cfg: DictConfig) -> dict:
     return results
 
 
-@hydra.main(config_path="conf", config_name="evaluate", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from dabi_exp import preemption
+    from dabi_exp.run import preemption
 
     preemption.install()  # SIGTERM/SIGUSR1/SIGUSR2: stop between trials, exit for requeue
     try:

@@ -19,7 +19,8 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
-from dabi_exp.atomic_io import atomic_write_text
+from dabi_exp.util.atomic_io import atomic_write_text
+from dabi_exp.util.config_dir import CONF_DIR
 
 log = logging.getLogger(__name__)
 PROBE_NAME = "probe.json"
@@ -41,7 +42,7 @@ def probe_run(checkpoint: Path, recordings: Path | None = None) -> dict:
 
     from dabi_exp.evaluation.probe import probe_policy
     from dabi_exp.policy.inference import load_policy
-    from dabi_exp.recording import load_dataset
+    from dabi_exp.formats.recording import load_dataset
     from dabi_exp.source.prepare import prepare_recordings, source_kind
 
     checkpoint = Path(checkpoint)
@@ -82,7 +83,7 @@ def describe(result: dict) -> str:
 def probe(cfg: DictConfig) -> dict:
     import torch
 
-    from dabi_exp.config_values import need_int
+    from dabi_exp.util.config_values import need_int
 
     torch.set_num_threads(need_int(cfg.threads, "threads", 1))
     checkpoint = Path(str(cfg.checkpoint)).expanduser()
@@ -94,9 +95,9 @@ def probe(cfg: DictConfig) -> dict:
     return result
 
 
-@hydra.main(config_path="conf", config_name="probe", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name="probe", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from dabi_exp.recording import RecordingError
+    from dabi_exp.formats.recording import RecordingError
 
     try:
         probe(cfg)

@@ -11,10 +11,11 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from dabi_exp.recording import RecordingError, load_dataset, load_dataset_info
+from dabi_exp.formats.recording import RecordingError, load_dataset, load_dataset_info
 from dabi_exp.source import prepare_recordings
 from dabi_exp.source.prepare import source_kind
 from dabi_exp.source.summary import summarize
+from dabi_exp.util.config_dir import CONF_DIR
 
 
 def record(cfg: DictConfig) -> str:
@@ -28,7 +29,7 @@ def record(cfg: DictConfig) -> str:
     return summary
 
 
-@hydra.main(config_path="conf", config_name="record", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name="record", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
         print(record(cfg))

@@ -13,23 +13,24 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from dabi_exp.pipeline import run_pipeline
-from dabi_exp.recording import RecordingError
+from dabi_exp.run.pipeline import run_pipeline
+from dabi_exp.formats.recording import RecordingError
+from dabi_exp.util.config_dir import CONF_DIR
 
 log = logging.getLogger(__name__)
 
 
-@hydra.main(config_path="conf", config_name="config", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from dabi_exp import preemption
+    from dabi_exp.run import preemption
 
     hc = HydraConfig.get()
     try:
-        if hc.mode.name == "MULTIRUN":  # a killed job must fail alone (see dabi_exp.job_process)
+        if hc.mode.name == "MULTIRUN":  # a killed job must fail alone (see dabi_exp.run.job_process)
             from omegaconf import OmegaConf
 
-            from dabi_exp.job_process import run_job_process
-            from dabi_exp.threads import launcher_jobs
+            from dabi_exp.run.job_process import run_job_process
+            from dabi_exp.run.threads import launcher_jobs
 
             run_job_process(cfg, hc.runtime.output_dir, launcher_jobs(),
                             OmegaConf.select(hc, "job_logging.handlers.file.filename"))

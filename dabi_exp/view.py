@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from dabi_exp.augment.base import AugmentConfigError
-from dabi_exp.recording import RecordingError, episode_dirs, load_dataset_info, load_episode
+from dabi_exp.formats.recording import RecordingError, episode_dirs, load_dataset_info, load_episode
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,7 +21,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dabi_exp.results import RESULTS_RELPATH, load_results, result_stages  # noqa: E402
+from dabi_exp.formats.results import RESULTS_RELPATH, load_results, result_stages  # noqa: E402
 
 # overrides every calibration run shares, left out of the printed row
 COMMON = ("experiment=", "eval.envs=", "threads=", "eval.curve_steps=", "hydra.")

@@ -24,14 +24,14 @@ import argparse
 import logging
 from pathlib import Path
 
-import dabi_exp
 
 DEFAULT_METHODS = ["downsample", "forward", "dabi", "noise", "nearest", "replay"]
 
 
 def conf_dir() -> Path:
-    inside = Path(dabi_exp.__file__).resolve().parent / "conf"
-    return inside if (inside / "config.yaml").is_file() else Path(dabi_exp.__file__).resolve().parents[1] / "conf"
+    from dabi_exp.util.config_dir import CONF_DIR
+
+    return CONF_DIR
 
 
 def compose_cfg(overrides: list[str]):
@@ -51,9 +51,9 @@ def plan(cfg):
 
     from dabi_exp.data import DabiDataModule
     from dabi_exp.data.sampling import steps_per_epoch
-    from dabi_exp.pipeline import check_config
+    from dabi_exp.run.pipeline import check_config
     from dabi_exp.policy.budget import plan_budget, pop_budget_keys
-    from dabi_exp.recording import load_dataset
+    from dabi_exp.formats.recording import load_dataset
     from dabi_exp.source import prepare_recordings
 
     augmenter = check_config(cfg)
@@ -95,8 +95,8 @@ def main() -> None:
     print(head)
     print("-" * len(head))
     totals = {}
-    from dabi_exp.evaluation.evaluator import eval_objects  # eval.objects: null = the task's
-    from dabi_exp.task import Task
+    from dabi_exp.evaluation.placements import eval_objects  # eval.objects: null = the task's
+    from dabi_exp.tasks.seam import Task
 
     for experiment in args.experiments:
         for method in available:

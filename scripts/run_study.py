@@ -41,7 +41,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dabi_exp.atomic_io import atomic_write_text  # noqa: E402
+from dabi_exp.util.atomic_io import atomic_write_text  # noqa: E402
 from dabi_exp.report.archive import archive_jobs, restore_jobs  # noqa: E402
 
 COST_FIELDS = ["seed", "part", "jobs", "tabled", "wall_s", "cpu_s", "returncode", "finished_utc", "overrides"]
@@ -84,9 +84,10 @@ def run_seed(protocol: str, seed: int, sweep_dir: Path, overrides: list[str]) ->
 def sweep_methods(protocol: str, overrides: list[str]) -> list[str]:
     """The methods (``hydra.sweeper.params.augment``) the protocol sweeps, in order, with the
     ``--set`` overrides applied."""
-    from hydra import compose, initialize_config_module
+    from hydra import compose, initialize_config_dir
+    from dabi_exp.util.config_dir import CONF_DIR
 
-    with initialize_config_module("dabi_exp.conf", version_base="1.3"):
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=[f"experiment={protocol}", *overrides], return_hydra_config=True)
     params = cfg.hydra.sweeper.get("params") or {}
     if "augment" not in params:

@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     from dabi_exp.policy.inference import load_policy
-    from dabi_exp.recording import load_dataset
+    from dabi_exp.formats.recording import load_dataset
 
     policy = load_policy(args.checkpoint)
     demos = [e for e in load_dataset(args.recordings) if e.meta.get("object") == args.object]

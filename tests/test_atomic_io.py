@@ -5,7 +5,7 @@ import stat
 
 import pytest
 
-from dabi_exp.atomic_io import atomic_directory, atomic_write_text
+from dabi_exp.util.atomic_io import atomic_directory, atomic_write_text
 
 
 def test_directory_published_only_when_the_block_succeeds(tmp_path):

@@ -6,7 +6,7 @@ import torch
 
 from dabi_exp.augment import Augmenter, Dabi, Downsample, Forward
 from dabi_exp.data import MIN_STD, AugmentedDataset, DabiDataModule, split_episodes
-from dabi_exp.recording import load_dataset
+from dabi_exp.formats.recording import load_dataset
 
 
 @pytest.fixture

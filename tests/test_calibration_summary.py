@@ -7,7 +7,7 @@ from pathlib import Path
 
 from test_report_helpers import make_job, results
 
-from dabi_exp.results import write_results
+from dabi_exp.formats.results import write_results
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 import calibration_summary  # noqa: E402

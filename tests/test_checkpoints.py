@@ -149,7 +149,7 @@ def test_a_kill_between_sidecar_and_rename_leaves_a_matching_pair(tmp_path, monk
 def test_a_full_disk_during_a_checkpoint_keeps_the_previous_one_and_says_so(tmp_path, monkeypatch, where):
     import errno
 
-    from dabi_exp.atomic_io import DiskFullError
+    from dabi_exp.util.atomic_io import DiskFullError
 
     path = tmp_path / "last.ckpt"
     atomic_torch_save(_fake_ckpt(1), path)
@@ -175,8 +175,8 @@ def test_a_full_disk_during_a_results_write_keeps_the_previous_results(tmp_path,
     import errno
     import json
 
-    from dabi_exp.atomic_io import DiskFullError
-    from dabi_exp.results import write_results
+    from dabi_exp.util.atomic_io import DiskFullError
+    from dabi_exp.formats.results import write_results
 
     path = tmp_path / "eval" / "results.json"
     old = {"method": "dabi", "seed": 0, "objects": []}

@@ -6,8 +6,8 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
-from dabi_exp.conf import CONF_DIR
-from dabi_exp.pipeline import build_augmenter, check_config
+from dabi_exp.util.config_dir import CONF_DIR
+from dabi_exp.run.pipeline import build_augmenter, check_config
 
 CONF = str(CONF_DIR)
 

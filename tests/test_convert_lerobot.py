@@ -14,9 +14,9 @@ import pytest
 
 from dabi_exp.augment import Dabi, Downsample, Forward
 from dabi_exp.augment.index_window import nearest_index
-from dabi_exp.convert import ConvertError, convert
-from dabi_exp.convert.ros2_writer import write_episode_bag
-from dabi_exp.recording import load_dataset, load_dataset_info
+from dabi_exp.formats.convert import ConvertError, convert
+from dabi_exp.formats.ros2_writer import write_episode_bag
+from dabi_exp.formats.recording import load_dataset, load_dataset_info
 from dabi_exp.source.synthetic import synthetic_episode, write_synthetic_dataset
 from tests.test_convert_ros2 import convert_cfg
 

@@ -12,13 +12,13 @@ import pytest
 import yaml
 from hydra import compose, initialize_config_dir
 
-import dabi_exp
-from dabi_exp.convert import ConvertError, convert
-from dabi_exp.convert.ros2_writer import write_episode_bag
-from dabi_exp.recording import CameraStream, Episode, load_dataset, load_dataset_info
+from dabi_exp.util.config_dir import CONF_DIR
+from dabi_exp.formats.convert import ConvertError, convert
+from dabi_exp.formats.ros2_writer import write_episode_bag
+from dabi_exp.formats.recording import CameraStream, Episode, load_dataset, load_dataset_info
 from dabi_exp.source.synthetic import synthetic_episode
 
-CONF = str(Path(dabi_exp.__file__).parent / "conf")
+CONF = str(CONF_DIR)
 SHAPE = (24, 32)
 
 
@@ -62,7 +62,7 @@ def test_round_trip_keeps_samples_stamps_and_frames(tmp_path, storage, image):
 
 
 def test_cameras_as_h264_video(tmp_path):
-    from dabi_exp.h264 import read_video
+    from dabi_exp.formats.h264 import read_video
 
     ep = episode(duration=0.3)
     write_episode_bag(ep, tmp_path / "bag", image="png")

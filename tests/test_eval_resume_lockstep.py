@@ -12,7 +12,7 @@ from dabi_exp.evaluation import evaluator
 from dabi_exp.evaluation.lockstep import run_lockstep
 from dabi_exp.evaluation.trial_journal import TrialJournal
 from dabi_exp.policy.inference import load_policy
-from dabi_exp.results import without_wall_clock
+from dabi_exp.formats.results import without_wall_clock
 
 from test_evaluation_resume import EVAL, SeededReach, _task, checkpoint  # noqa: F401 - a fixture
 

@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
 from dabi_exp.evaluation.evaluator import evaluate_policy
-from dabi_exp.results import without_wall_clock
+from dabi_exp.formats.results import without_wall_clock
 
 
 def _conf_dir():

@@ -57,7 +57,7 @@ def test_evaluate_checkpoint_refuses_frames_of_another_size(tmp_path):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from dabi_exp.conf import CONF_DIR
+    from dabi_exp.util.config_dir import CONF_DIR
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
     from dabi_exp.policy import BiActLightningModule
     from dabi_exp.policy.synthetic import SyntheticDataModule

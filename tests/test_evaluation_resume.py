@@ -14,8 +14,8 @@ from omegaconf import OmegaConf
 from dabi_exp.evaluation import evaluator
 from dabi_exp.policy import train_policy
 from dabi_exp.policy.synthetic import SyntheticDataModule
-from dabi_exp.results import without_wall_clock
-from dabi_exp.task import Task, TaskEnv
+from dabi_exp.formats.results import without_wall_clock
+from dabi_exp.tasks.seam import Task, TaskEnv
 
 from test_policy_training import make_cfg
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dabi_exp.evaluation.rollout import run_trial
-from dabi_exp.objects import STAGES
+from dabi_exp.tasks.put_in_drawer.objects import STAGES
 from dabi_exp.policy.inference import TemporalEnsembler
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from dabi_exp.results import without_wall_clock
+from dabi_exp.formats.results import without_wall_clock
 
 pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parents[1]

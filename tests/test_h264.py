@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dabi_exp.evaluation.video import RolloutVideo
-from dabi_exp.h264 import H264Writer, read_video, write_video
+from dabi_exp.formats.h264 import H264Writer, read_video, write_video
 
 
 def frames(n=12, h=30, w=41):
@@ -57,7 +57,7 @@ def test_rollout_video_is_h264(tmp_path):
 
 
 def test_recording_cameras_as_h264_video(tmp_path):
-    from dabi_exp.recording import load_episode, save_episode, write_dataset_info
+    from dabi_exp.formats.recording import load_episode, save_episode, write_dataset_info
     from dabi_exp.source.synthetic import synthetic_episode
 
     ep = synthetic_episode(duration=0.3, image_shape=(24, 32))

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from dabi_exp.augment import AugmentConfigError, Dabi, Downsample, Forward, Noise
 from dabi_exp.data import AugmentedDataset
-from dabi_exp.recording import load_dataset
+from dabi_exp.formats.recording import load_dataset
 
 
 def ramp_episode(n_frames=6, ratio=10, slope=None):
@@ -72,7 +72,7 @@ def test_noise_is_r_copies_of_downsample_with_noisy_states(synthetic_root):
 def test_noise_yaml_composes_like_a_user_augmenter():
     from hydra.utils import instantiate
 
-    from dabi_exp.conf import compose_config
+    from dabi_exp.util.config_dir import compose_config
 
     cfg = compose_config(overrides=["augment=noise", "seed=3"])  # extends augment/_windowed.yaml
     aug = instantiate(cfg.augment)

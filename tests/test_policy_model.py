@@ -5,7 +5,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from dabi_exp.conf import CONF_DIR
+from dabi_exp.util.config_dir import CONF_DIR
 from dabi_exp.policy import BiActConfig, BiActLightningModule, Normalizer, kl_divergence, masked_l1
 
 TINY = {"chunk_size": 5, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,

@@ -11,7 +11,7 @@ from dabi_exp.data.augmented_dataset import AugmentedDataset, episode_labels
 from dabi_exp.policy import BiActConfig, BiActLightningModule
 from dabi_exp.policy.bi_act import SpatialSoftmax
 from dabi_exp.policy.lightning_module import random_shift
-from dabi_exp.recording import load_dataset
+from dabi_exp.formats.recording import load_dataset
 
 TINY = {"chunk_size": 5, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
         "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "dropout": 0.0, "kl_weight": 1.0,
@@ -132,9 +132,10 @@ def test_bad_seeing_options_are_named(over, key):
 
 
 def test_seeing_model_config_composes_on_bi_act_small():
-    from hydra import compose, initialize_config_module
+    from hydra import compose, initialize_config_dir
+    from dabi_exp.util.config_dir import CONF_DIR
 
-    with initialize_config_module("dabi_exp.conf", version_base=None):
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
         composed = compose("config", overrides=["model=bi_act_seeing"])
         small = compose("config", overrides=["model=bi_act_small"])
     model = OmegaConf.to_container(composed.model, resolve=True)

@@ -7,7 +7,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from dabi_exp.conf import CONF_DIR, compose_config
+from dabi_exp.util.config_dir import CONF_DIR, compose_config
 from dabi_exp.policy import BiActLightningModule, load_policy, train_policy
 from dabi_exp.policy.synthetic import SyntheticChunkDataset, SyntheticDataModule
 

@@ -7,8 +7,8 @@ import textwrap
 import pytest
 from omegaconf import OmegaConf
 
-from dabi_exp.conf import CONF_DIR
-from dabi_exp.recording import RecordingError, load_dataset
+from dabi_exp.util.config_dir import CONF_DIR
+from dabi_exp.formats.recording import RecordingError, load_dataset
 from dabi_exp.source import prepare_recordings, source_hash
 from dabi_exp.source.synthetic import write_synthetic_dataset
 

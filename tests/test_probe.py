@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dabi_exp.evaluation.probe import linear_probe_r2, swap_sensitivity
-from dabi_exp.recording import CameraStream, Episode
+from dabi_exp.formats.recording import CameraStream, Episode
 
 
 def test_linear_probe_finds_a_linear_code_and_not_noise():
@@ -55,11 +55,12 @@ def test_swap_ratio_separates_a_seeing_policy_from_a_copycat():
 
 
 def test_footprint_grows_with_the_framed_overhead_camera():
-    from hydra import compose, initialize_config_module
+    from hydra import compose, initialize_config_dir
+    from dabi_exp.util.config_dir import CONF_DIR
 
     from dabi_exp.source.sim.footprint import describe_footprint, pixel_footprint
 
-    with initialize_config_module("dabi_exp.conf", version_base=None):
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
         study = compose("config", overrides=["source=sim_study", "source.image.height=48", "source.image.width=64"])
         framed = compose("config", overrides=["source=sim_framed", "source.image.height=48", "source.image.width=64"])
     a = pixel_footprint(study.source, "red_bouncy")

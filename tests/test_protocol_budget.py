@@ -15,7 +15,7 @@ from dabi_exp.policy.budget import pop_budget_keys
 from dabi_exp.policy.checkpoint_rule import parse_rule
 from dabi_exp.policy.protocol import TrainingProtocol, read_training_record
 from dabi_exp.policy.schedule import Schedule
-from dabi_exp.recording import load_dataset
+from dabi_exp.formats.recording import load_dataset
 from dabi_exp.source.synthetic import write_synthetic_dataset
 
 TINY = {"chunk_size": 3, "lr": 1e-3, "hidden_dim": 16, "dim_feedforward": 32,
@@ -32,7 +32,7 @@ def five_demos(tmp_path_factory):
 
 
 def trainer_cfg(**over):
-    from dabi_exp.conf import compose_config
+    from dabi_exp.util.config_dir import compose_config
 
     tr = compose_config(overrides=["trainer=cpu"]).trainer  # extends trainer/default.yaml
     OmegaConf.set_struct(tr, False)

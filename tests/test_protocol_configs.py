@@ -2,7 +2,7 @@
 
 import pytest
 
-from dabi_exp.pipeline import check_config
+from dabi_exp.run.pipeline import check_config
 
 from test_configs import make_cfg  # the real configs, composed as the app does
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from dabi_exp.recording import (
+from dabi_exp.formats.recording import (
     ROBOT_COLUMNS,
     CameraStream,
     Episode,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from dabi_exp.recording import RecordingError, load_dataset, load_episode
+from dabi_exp.formats.recording import RecordingError, load_dataset, load_episode
 from dabi_exp.source.synthetic import write_synthetic_dataset
 
 N_MUTATIONS = 120

@@ -3,7 +3,7 @@ import math
 import pytest
 from test_report_helpers import make_job, make_sweep, results
 
-from dabi_exp.objects import ALL_OBJECTS, TRAINED_OBJECTS, UNTRAINED_OBJECTS
+from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS, TRAINED_OBJECTS, UNTRAINED_OBJECTS
 from dabi_exp.report.aggregate import build_collection, collect, wilson_interval
 from dabi_exp.report.paper import PAPER_COLUMNS, PAPER_TABLE2, paper_row
 

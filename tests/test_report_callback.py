@@ -47,7 +47,7 @@ APP = """
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from pathlib import Path
-from dabi_exp.results import write_results
+from dabi_exp.formats.results import write_results
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg):

@@ -8,7 +8,7 @@ from test_report_helpers import make_job, results
 from dabi_exp.report.aggregate import collect
 from dabi_exp.report.checkpoints import has_budget_curve
 from dabi_exp.report.render import format_markdown, write_tables
-from dabi_exp.results import write_results
+from dabi_exp.formats.results import write_results
 
 
 def data(method, seed, successes, trials=4, **extra):

@@ -44,7 +44,7 @@ def test_expected_jobs_unknown_for_other_sweepers_and_intervals(tmp_path):
 
 
 def test_a_failed_jobs_error_file_is_named_in_the_problems(tmp_path):
-    from dabi_exp.job_process import JOB_ERROR_NAME  # the job process writes where discovery reads
+    from dabi_exp.run.job_process import JOB_ERROR_NAME  # the job process writes where discovery reads
     from dabi_exp.report.aggregate import collect
 
     job = tmp_path / "sweep" / "dabi_s0_0"

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from dabi_exp.objects import OBJECTS, STAGES
-from dabi_exp.results import write_results
+from dabi_exp.tasks.put_in_drawer.objects import OBJECTS, STAGES
+from dabi_exp.formats.results import write_results
 
 
 # how far a trial got: 0 = nothing, 1 = open, ..., 5 = close (full task)

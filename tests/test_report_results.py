@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from test_report_helpers import results
 
-from dabi_exp.results import (
+from dabi_exp.formats.results import (
     STAGES,
     load_results,
     make_cumulative,

@@ -5,8 +5,8 @@ import json
 import pytest
 from omegaconf import OmegaConf
 
-from dabi_exp.pipeline import write_resolved_config
-from dabi_exp.run_state import FRESH, RESUME, SKIP, config_differences, plan_run
+from dabi_exp.run.pipeline import write_resolved_config
+from dabi_exp.run.run_state import FRESH, RESUME, SKIP, config_differences, plan_run
 
 from test_configs import make_cfg
 

@@ -2,7 +2,7 @@
 
 from omegaconf import OmegaConf
 
-from dabi_exp.conf import CONF_DIR
+from dabi_exp.util.config_dir import CONF_DIR
 
 CONF = CONF_DIR / "source" / "sim.yaml"
 

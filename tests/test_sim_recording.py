@@ -7,8 +7,8 @@ pytest.importorskip("pybullet")
 
 from test_sim_common import sim_cfg
 
-from dabi_exp.objects import STAGES
-from dabi_exp.recording import load_dataset, load_episode, save_episode, write_dataset_info
+from dabi_exp.tasks.put_in_drawer.objects import STAGES
+from dabi_exp.formats.recording import load_dataset, load_episode, save_episode, write_dataset_info
 from dabi_exp.source.sim.config import check_source_cfg
 from dabi_exp.source.sim.env import PutInDrawerEnv
 from dabi_exp.source.sim.recorder import (

@@ -13,7 +13,7 @@ from test_sim_common import sim_cfg
 
 from dabi_exp.augment import AugmentConfigError, Dabi, Downsample, Nearest
 from dabi_exp.evaluation.placements import evaluation_set, trial_seed
-from dabi_exp.recording import load_episode, save_episode, write_dataset_info
+from dabi_exp.formats.recording import load_episode, save_episode, write_dataset_info
 from dabi_exp.source.sim.camera_timing import CameraTiming
 from dabi_exp.source.sim.operator import ScriptedOperator
 from dabi_exp.source.sim.placement import draw_placement, in_demo_range, nominal
@@ -256,7 +256,7 @@ def test_evaluation_set_is_one_set_for_every_training_seed():
 
 def test_replay_results_record_each_trial_placement(tmp_path):
     from dabi_exp.evaluation.replay import evaluate_replay
-    from dabi_exp.results import load_results
+    from dabi_exp.formats.results import load_results
 
     cfg = sim_cfg()
     r = run_demo(0.4, seed=5, obj="foam_ball", render=True)

@@ -10,9 +10,9 @@ import time
 import pytest
 from omegaconf import OmegaConf
 
-from dabi_exp.sweep_lock import BUSY_EXIT, SweepBusy, SweepLockCallback, acquire
+from dabi_exp.run.sweep_lock import BUSY_EXIT, SweepBusy, SweepLockCallback, acquire
 
-HOLD = "import sys, time; from dabi_exp.sweep_lock import acquire; f = acquire(sys.argv[1]); print('held', flush=True); time.sleep(600)"
+HOLD = "import sys, time; from dabi_exp.run.sweep_lock import acquire; f = acquire(sys.argv[1]); print('held', flush=True); time.sleep(600)"
 
 
 def _holder(sweep):

@@ -4,8 +4,8 @@ import pytest
 from omegaconf import OmegaConf
 
 from dabi_exp.augment import Augmenter, Dabi
-from dabi_exp.pipeline import build_augmenter
-from dabi_exp.targets import TargetError, instantiate_checked, resolve_target
+from dabi_exp.run.pipeline import build_augmenter
+from dabi_exp.util.targets import TargetError, instantiate_checked, resolve_target
 
 from test_configs import make_cfg
 

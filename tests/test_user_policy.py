@@ -79,13 +79,13 @@ def user_plugins(tmp_path, monkeypatch):
 
 
 def compose(conf, overrides):
-    from dabi_exp.conf import compose_config
+    from dabi_exp.util.config_dir import compose_config
 
     return compose_config(overrides=[f"hydra.searchpath=[file://{conf}]", *overrides])
 
 
 def test_user_policy_trains_loads_and_is_evaluated(tmp_path, user_plugins):
-    from dabi_exp.pipeline import run_pipeline
+    from dabi_exp.run.pipeline import run_pipeline
     from dabi_exp.policy import InferencePolicy, load_policy
     from dabi_exp.source.synthetic import write_synthetic_dataset
 
@@ -111,7 +111,7 @@ def test_user_policy_trains_loads_and_is_evaluated(tmp_path, user_plugins):
 
 
 def test_model_target_must_be_a_policy_module_and_is_checked_first(user_plugins):
-    from dabi_exp.pipeline import check_config
+    from dabi_exp.run.pipeline import check_config
 
     cfg = compose(user_plugins, ["model=linear", "model._target_=collections.OrderedDict"])
     with pytest.raises(ValueError, match=r"model\._target_='collections\.OrderedDict'.*not a subclass of "
@@ -122,8 +122,8 @@ def test_model_target_must_be_a_policy_module_and_is_checked_first(user_plugins)
 
 
 def test_batch_size_is_a_data_setting():
-    from dabi_exp.conf import compose_config
-    from dabi_exp.pipeline import check_config
+    from dabi_exp.util.config_dir import compose_config
+    from dabi_exp.run.pipeline import check_config
 
     cfg = compose_config(overrides=["data.batch_size=16"])
     assert cfg.data.batch_size == 16 and "batch_size" not in cfg.model

@@ -13,7 +13,7 @@ import pytest
 TOY_ENV = '''
 import numpy as np
 from types import SimpleNamespace
-from dabi_exp.task import TaskEnv
+from dabi_exp.tasks.seam import TaskEnv
 
 class ReachEnv(TaskEnv):
     """The follower's first joint must pass 'reach_at' rad ('reach'), then stay there 3 steps ('hold')."""
@@ -74,13 +74,13 @@ def user_task(tmp_path, monkeypatch):
 
 
 def compose(conf, overrides):
-    from dabi_exp.conf import compose_config
+    from dabi_exp.util.config_dir import compose_config
 
     return compose_config(overrides=[f"hydra.searchpath=[file://{conf}]", *overrides])
 
 
 def test_user_task_trains_on_real_recordings_and_evaluates_in_its_env(tmp_path, user_task):
-    from dabi_exp.pipeline import run_pipeline
+    from dabi_exp.run.pipeline import run_pipeline
     from dabi_exp.source.synthetic import write_synthetic_dataset
 
     rec = write_synthetic_dataset(tmp_path / "rec", n_episodes=2, duration=1.0, image_shape=(48, 64))
@@ -113,7 +113,7 @@ def test_user_task_trains_on_real_recordings_and_evaluates_in_its_env(tmp_path, 
 
 
 def test_unknown_eval_object_names_the_task(user_task):
-    from dabi_exp.pipeline import check_config
+    from dabi_exp.run.pipeline import check_config
 
     cfg = compose(user_task, ["task=reach", "eval.objects=[cube,foam_ball]"])
     with pytest.raises(ValueError, match=r"eval\.objects: unknown object\(s\) \['foam_ball'\] for task 'reach'"):
@@ -121,10 +121,10 @@ def test_unknown_eval_object_names_the_task(user_task):
 
 
 def test_env_target_must_be_a_task_env(user_task):
-    from dabi_exp.pipeline import check_config
+    from dabi_exp.run.pipeline import check_config
 
     cfg = compose(user_task, ["task=reach", "task.env._target_=collections.OrderedDict"])
-    with pytest.raises(ValueError, match=r"task\.env\._target_.*not a subclass of dabi_exp\.task\.TaskEnv"):
+    with pytest.raises(ValueError, match=r"task\.env\._target_.*not a subclass of dabi_exp\.tasks\.seam\.TaskEnv"):
         check_config(cfg)
 
 
@@ -134,16 +134,16 @@ def test_env_target_must_be_a_task_env(user_task):
     ("task.objects.cube.trained=maybe", r"task\.objects\.cube\.trained must be true or false"),
 ])
 def test_bad_task_config_names_the_key(user_task, override, match):
-    from dabi_exp.pipeline import check_config
+    from dabi_exp.run.pipeline import check_config
 
     with pytest.raises(ValueError, match=match):
         check_config(compose(user_task, ["task=reach", override]))
 
 
 def test_put_in_drawer_task_agrees_with_the_sim_objects():
-    from dabi_exp.conf import compose_config
-    from dabi_exp.objects import STAGES, TABLE_I
-    from dabi_exp.task import Task
+    from dabi_exp.util.config_dir import compose_config
+    from dabi_exp.tasks.put_in_drawer.objects import STAGES, TABLE_I
+    from dabi_exp.tasks.seam import Task
 
     task = Task.from_cfg(compose_config().task)
     assert task.name == "put_in_drawer" and task.stages == STAGES
@@ -154,7 +154,7 @@ def test_put_in_drawer_task_agrees_with_the_sim_objects():
 def test_reports_take_stages_and_objects_from_the_results(tmp_path):
     from dabi_exp.report.aggregate import collect
     from dabi_exp.report.render import format_csv
-    from dabi_exp.results import write_results
+    from dabi_exp.formats.results import write_results
 
     def trial(reach, hold):
         return {"seed": 1, "stages": {"reach": reach, "hold": hold}}

@@ -17,8 +17,10 @@ from omegaconf import DictConfig, OmegaConf
 from dabi_exp.augment.base import AugmentConfigError, Augmenter
 
 def conf_dir() -> Path:
-    """The packaged config directory (``dabi_exp/conf``) holding ``augment/`` and ``window/``."""
-    return Path(__file__).resolve().parents[1] / "conf"
+    """The config directory (``conf/``) holding ``augment/`` and ``window/``."""
+    from dabi_exp.util.config_dir import CONF_DIR
+
+    return CONF_DIR
 
 
 def _compose_isolated(overrides: list[str]) -> DictConfig:

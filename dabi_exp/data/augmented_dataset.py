@@ -14,7 +14,7 @@ import torch
 from torch.utils.data import Dataset
 
 from dabi_exp.augment import AugmentConfigError, Augmenter, nearest_index
-from dabi_exp.recording import STATE_DIM, Episode
+from dabi_exp.formats.recording import STATE_DIM, Episode
 
 # Per-dimension std floor: a joint that never moves in the demos must not blow up normalisation.
 MIN_STD = 1e-2

@@ -14,7 +14,7 @@ from dabi_exp.augment import Augmenter
 from dabi_exp.data.augmented_dataset import AugmentedDataset, BatchGatherDataset, collate_gathered
 from dabi_exp.data.sampling import EpisodicSampler, check_sampling, items_per_epoch, steps_per_epoch
 from dabi_exp.data.split import check_split, split_copies, split_units
-from dabi_exp.recording import Episode
+from dabi_exp.formats.recording import Episode
 
 log = logging.getLogger(__name__)
 

@@ -17,13 +17,18 @@ from __future__ import annotations
 
 import copy
 import logging
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from omegaconf import DictConfig
 
 from dabi_exp.policy.checkpoint_rule import Selected
 from dabi_exp.policy.protocol import TrainingProtocol, read_training_record
-from dabi_exp.results import write_results
+from dabi_exp.formats.results import write_results
+
+if TYPE_CHECKING:
+    from dabi_exp.tasks.seam import Task
 
 log = logging.getLogger(__name__)
 
@@ -52,22 +57,60 @@ def protocol_fields(record: dict, selected: Selected, curve: bool, split: str = 
     return fields
 
 
-def evaluate_run(cfg: DictConfig, run_dir: str | Path, task=None) -> dict:
-    """Roll out the primary and the curve checkpoints of ``run_dir``; returns the primary results."""
-    from dabi_exp.evaluation.evaluator import evaluate_checkpoint
-    from dabi_exp.task import Task, env_source_cfg
+@dataclass(frozen=True)
+class EvaluationPlan:
+    """What evaluating a job takes of its config, parsed once (the pipeline builds it at start):
+    the task, the env's source config, the ``eval`` settings, the method and seed the results
+    are filed under, the validation unit (for table captions) and the training protocol (which
+    checkpoints to roll out)."""
 
+    task: Task
+    env_source: DictConfig
+    eval: DictConfig
+    method: str | None  # None: `method` (the augment choice) unresolved, outside a Hydra app
+    seed: int
+    split: str
+    protocol: TrainingProtocol
+
+    @classmethod
+    def from_cfg(cls, cfg: DictConfig, task: Task | None = None,
+                 protocol: TrainingProtocol | None = None) -> EvaluationPlan:
+        from dabi_exp.tasks.seam import Task, env_source_cfg
+
+        # eval.env_source is read only when the job evaluates (eval.enabled=false ignores it)
+        env_source = env_source_cfg(cfg.source, cfg.eval) if cfg.eval.get("enabled", True) else cfg.source
+        return cls(task=task or Task.from_cfg(cfg.task), env_source=env_source,
+                   eval=cfg.eval, method=_method_of(cfg), seed=int(cfg.get("seed", 0)),
+                   split=str(cfg.data.get("split", "episodes")), protocol=protocol or TrainingProtocol.from_cfg(cfg))
+
+
+def _method_of(cfg: DictConfig) -> str | None:
+    from omegaconf import OmegaConf
+
+    method = OmegaConf.select(cfg, "method", throw_on_resolution_failure=False)
+    return None if method is None else str(method)
+
+
+def evaluate_run(plan: EvaluationPlan | DictConfig, run_dir: str | Path) -> dict:
+    """Roll out the primary and the curve checkpoints of ``run_dir``; returns the primary results.
+    ``plan``: an :class:`EvaluationPlan`, or a whole job config, parsed here."""
+    from dabi_exp.evaluation.evaluator import evaluate_checkpoint
+
+    if not isinstance(plan, EvaluationPlan):
+        plan = EvaluationPlan.from_cfg(plan)
+    if plan.method is None:
+        raise ValueError("method: unresolved (it is the augment choice, ${hydra:runtime.choices.augment}, "
+                         "known only inside a Hydra app); set method=NAME")
     run_dir = Path(run_dir)
     eval_dir = run_dir / "eval"
     record = read_training_record(run_dir)
-    primary, curve = TrainingProtocol.from_cfg(cfg).select(record)
-    task = task or Task.from_cfg(cfg.task)
-    split = str(cfg.data.get("split", "episodes"))
+    primary, curve = plan.protocol.select(record)
+    split = plan.split
 
     def run(selected: Selected, out_dir: Path, is_curve: bool) -> dict:
         log.info("Evaluating %s checkpoint at step %d: %s", selected.rule, selected.step, selected.path)
-        results = evaluate_checkpoint(selected.path, env_source_cfg(cfg.source, cfg.eval), cfg.eval, out_dir,
-                                      method=str(cfg.method), seed=int(cfg.seed), task=task)
+        results = evaluate_checkpoint(selected.path, plan.env_source, plan.eval, out_dir,
+                                      method=plan.method, seed=plan.seed, task=plan.task)
         results.update(protocol_fields(record, selected, is_curve, split))
         write_results(results, out_dir / "results.json")
         return results

@@ -16,20 +16,15 @@ import numpy as np
 from omegaconf import DictConfig
 from tqdm import tqdm
 
-from dabi_exp.evaluation.placements import check_placement_cfg, evaluation_set, trial_seed  # noqa: F401
+from dabi_exp.evaluation.placements import (  # noqa: F401 - eval_objects, trial_seed: used by importers
+    check_placement_cfg, eval_objects, evaluation_set, trial_seed)
 from dabi_exp.evaluation.preflight import preflight
 from dabi_exp.evaluation.rollout import run_trial
 from dabi_exp.evaluation.video import RolloutVideo
-from dabi_exp.results import write_results
-from dabi_exp.task import Task, default_task
+from dabi_exp.formats.results import write_results
+from dabi_exp.tasks.seam import Task, default_task
 
 log = logging.getLogger(__name__)
-
-
-def eval_objects(eval_cfg: DictConfig, task: Task) -> list[str]:
-    """``eval.objects`` checked against the task; null = every object of the task, in its order."""
-    objects = eval_cfg.get("objects")
-    return task.object_names if objects is None else task.check_objects(objects, "eval.objects")
 
 
 def make_eval_env(task: Task, source_cfg, eval_cfg: DictConfig):
@@ -82,7 +77,7 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
 
 
 def eval_envs(eval_cfg: DictConfig) -> int:
-    from dabi_exp.config_values import need_int
+    from dabi_exp.util.config_values import need_int
 
     return int(need_int(eval_cfg.get("envs", 1), "eval.envs", 1))
 
@@ -94,10 +89,10 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     ``eval.envs`` > 1, ``policy.predict_batch(images, states)``). ``weights_id`` (the checkpoint's
     SHA-256) names the weights: with it, each finished trial is journaled as it ends and a rerun
     rolls out only the trials the journal lacks; without it every trial runs."""
-    from dabi_exp import preemption
+    from dabi_exp.run import preemption
     from dabi_exp.evaluation.lockstep import run_lockstep
     from dabi_exp.policy.inference import TemporalEnsembler
-    from dabi_exp.provenance import provenance
+    from dabi_exp.run.provenance import provenance
 
     task = task or default_task()
     check_eval_cfg(eval_cfg, task)

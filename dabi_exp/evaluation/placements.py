@@ -42,7 +42,7 @@ def object_number(name: str | None) -> int:
     object gets a stable number from its name."""
     import zlib
 
-    from dabi_exp.objects import ALL_OBJECTS
+    from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS
 
     if name is None:
         return 0
@@ -58,6 +58,13 @@ class EvalTrial:
     placement: dict | None  # object_xy, object_yaw, cabinet_xy (world m, rad), in_demo_range
 
 
+def eval_objects(eval_cfg: DictConfig, task) -> list[str]:
+    """``eval.objects`` checked against the task (a :class:`~dabi_exp.tasks.seam.Task`); null =
+    every object of the task, in its order."""
+    objects = eval_cfg.get("objects")
+    return task.object_names if objects is None else task.check_objects(objects, "eval.objects")
+
+
 def evaluation_set(source_cfg: DictConfig, eval_cfg: DictConfig, seed: int,
                    objects: list[str] | None = None) -> list[EvalTrial]:
     """Every (object, trial) of a run in order (``objects``, default ``eval.objects`` of
@@ -70,8 +77,7 @@ def evaluation_set(source_cfg: DictConfig, eval_cfg: DictConfig, seed: int,
     scene = source_cfg.get("scene") if hasattr(source_cfg, "get") else None
     sim = scene is not None and "object_jitter" in scene
     if objects is None:
-        from dabi_exp.evaluation.evaluator import eval_objects
-        from dabi_exp.task import default_task
+        from dabi_exp.tasks.seam import default_task
 
         objects = eval_objects(eval_cfg, default_task())
     out = []

@@ -19,8 +19,8 @@ from omegaconf import DictConfig
 
 from dabi_exp.evaluation.placements import evaluation_set
 from dabi_exp.evaluation.rollout import run_trial
-from dabi_exp.recording import Episode
-from dabi_exp.results import write_results
+from dabi_exp.formats.recording import Episode
+from dabi_exp.formats.results import write_results
 
 log = logging.getLogger(__name__)
 
@@ -54,9 +54,10 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
                     out_dir: str | Path, method: str, seed: int, task=None) -> dict:
     """Replay ``episodes`` on the evaluation set (the sim's Put-in-Drawer) and write
     ``out_dir/results.json``."""
-    from dabi_exp.evaluation.evaluator import check_eval_cfg, eval_objects, trial_record
+    from dabi_exp.evaluation.evaluator import check_eval_cfg, trial_record
+    from dabi_exp.evaluation.placements import eval_objects
     from dabi_exp.source.sim.env import PutInDrawerEnv
-    from dabi_exp.task import default_task
+    from dabi_exp.tasks.seam import default_task
 
     task = task or default_task()
     check_eval_cfg(eval_cfg, task)

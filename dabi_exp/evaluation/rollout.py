@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dabi_exp.results import STAGES, make_cumulative
+from dabi_exp.formats.results import STAGES, make_cumulative
 
 log = logging.getLogger(__name__)
 

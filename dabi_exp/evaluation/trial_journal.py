@@ -18,7 +18,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from dabi_exp.atomic_io import atomic_write_text
+from dabi_exp.util.atomic_io import atomic_write_text
 
 log = logging.getLogger(__name__)
 JOURNAL_DIR, JOURNAL_FILE, FORMAT = "trials", "journal.json", "dabi-trials/1"

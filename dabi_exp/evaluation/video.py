@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dabi_exp.h264 import H264Writer
+from dabi_exp.formats.h264 import H264Writer
 
 
 class RolloutVideo:

@@ -1,7 +1,8 @@
 """Bi-ACT policy: ACT's CVAE transformer for bilateral-control data, its Lightning training and
 inference. Public API:
 
-- ``train_policy(cfg, datamodule, run_dir, resume=False) -> Path`` (``training.py``)
+- ``train_policy(plan, datamodule, run_dir, resume=False) -> Path`` (``training.py``; ``plan``: a
+  ``TrainingPlan`` or a whole job config)
 - ``load_policy(checkpoint_path, device="cpu") -> BiActPolicy``, ``TemporalEnsembler`` (``inference.py``)
 - ``PolicyModule`` / ``ModelSpec`` (``plugin.py``): the seam a new policy plugs into (``model._target_``)
 - ``BiActLightningModule``, ``BiActModel``, ``BiActConfig``, ``ResNet18``, ``SmallCNN``, ``Normalizer``
@@ -15,10 +16,11 @@ from .normalizer import Normalizer
 from .plugin import ModelSpec, PolicyModule
 from .resnet import FrozenBatchNorm2d, ResNet18
 from .small_cnn import SmallCNN
-from .training import train_policy
+from .training import TrainingPlan, train_policy
 
 __all__ = [
     "BackboneConfig", "BiActConfig", "BiActLightningModule", "BiActModel", "BiActPolicy", "FrozenBatchNorm2d",
     "InferencePolicy", "ModelSpec", "Normalizer", "PolicyModule", "ResNet18", "SmallCNN", "TemporalEnsembler", "kl_divergence", "load_policy", "masked_l1",
+    "TrainingPlan",
     "train_policy",
 ]

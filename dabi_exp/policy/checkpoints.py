@@ -26,7 +26,7 @@ import lightning.pytorch as pl
 import torch
 from lightning.fabric.plugins.io.torch_io import TorchCheckpointIO
 
-from dabi_exp.atomic_io import DiskFullError, _fsync_dir, atomic_file, atomic_write_text, disk_full_error
+from dabi_exp.util.atomic_io import DiskFullError, _fsync_dir, atomic_file, atomic_write_text, disk_full_error
 
 log = logging.getLogger(__name__)
 
@@ -104,7 +104,7 @@ def publish(tmp: str | Path, path: str | Path) -> Path:
 
 def atomic_torch_save(obj: Any, path: str | Path) -> Path:
     """``torch.save`` to ``path`` atomically, with its SHA-256 sidecar; a full disk raises
-    :class:`dabi_exp.atomic_io.DiskFullError` and leaves the previous checkpoint intact."""
+    :class:`dabi_exp.util.atomic_io.DiskFullError` and leaves the previous checkpoint intact."""
     path = Path(path)
     # the temp file is written, fsynced and renamed onto a second temp name; publish() then puts
     # it in place with the sidecar (atomic_file alone would rename it straight onto `path`)
@@ -135,7 +135,7 @@ class ProvenanceCallback(pl.Callback):
     """Store what trained the weights (code/torch version, thread count) in every checkpoint."""
 
     def on_save_checkpoint(self, trainer, pl_module, checkpoint: dict[str, Any]) -> None:
-        from dabi_exp.provenance import provenance
+        from dabi_exp.run.provenance import provenance
 
         checkpoint["provenance"] = provenance()
 

@@ -20,7 +20,7 @@ import torch
 from lightning.pytorch.loggers.logger import Logger
 from lightning.pytorch.utilities import rank_zero_only
 
-from dabi_exp.atomic_io import atomic_write_text
+from dabi_exp.util.atomic_io import atomic_write_text
 
 
 class MetricsCSVLogger(Logger):

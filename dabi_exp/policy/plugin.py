@@ -73,7 +73,7 @@ class ModelSpec:
     def from_cfg(cls, model_cfg, check_files: bool = True) -> ModelSpec:
         from omegaconf import DictConfig, OmegaConf
 
-        from dabi_exp.targets import resolve_target
+        from dabi_exp.util.targets import resolve_target
 
         if isinstance(model_cfg, ModelSpec):
             return model_cfg
@@ -91,7 +91,7 @@ class ModelSpec:
 
 def module_from_checkpoint(ckpt: Mapping[str, Any], where: str) -> PolicyModule:
     """The policy a loaded checkpoint dict describes, with its weights (strict)."""
-    from dabi_exp.targets import resolve_target
+    from dabi_exp.util.targets import resolve_target
 
     hp = ckpt["hyper_parameters"]
     target = hp.get(POLICY_CLASS_KEY, DEFAULT_POLICY)  # checkpoints written before the seam: Bi-ACT

@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 
-from dabi_exp.atomic_io import atomic_write_text
+from dabi_exp.util.atomic_io import atomic_write_text
 
 from .budget import Budget
 from .checkpoint_rule import Selected, parse_curve_steps, parse_rule, step_checkpoint_name, steps_to_keep

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from .checkpoints import AtomicCheckpointIO, ProvenanceCallback, clean_leftovers, pick_resume_checkpoint
 from .exact_resume import CadenceCheckpoint, ResumableLoader, RngState
-from .budget import apply_budget, plan_budget, pop_budget_keys
+from .budget import Budget, apply_budget, plan_budget, pop_budget_keys
 from .checkpoint_rule import SaveAtSteps
 from .loggers import build_loggers
 from .metrics_logger import MetricsCSVLogger
@@ -37,7 +39,7 @@ DEFAULT_TRAINER = "lightning.pytorch.Trainer"
 
 def trainer_class(tc: dict) -> type:
     """The Trainer class ``trainer._target_`` names, checked before anything is built."""
-    from dabi_exp.targets import resolve_target
+    from dabi_exp.util.targets import resolve_target
 
     return resolve_target({"_target_": tc.get("_target_", DEFAULT_TRAINER)}, pl.Trainer, "trainer")
 
@@ -46,7 +48,7 @@ def _check_trainer_values(tc: dict, cls: type) -> None:
     """Unknown keys and values the Trainer would reject late (or with a ZeroDivisionError)."""
     import inspect
 
-    from dabi_exp.config_values import need_int, need_number, unknown_keys
+    from dabi_exp.util.config_values import need_int, need_number, unknown_keys
 
     params = inspect.signature(cls.__init__).parameters
     if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
@@ -91,6 +93,33 @@ def validate_trainer_cfg(trainer_cfg: DictConfig | dict) -> dict[str, Any]:
     return tc
 
 
+@dataclass(frozen=True)
+class TrainingPlan:
+    """What training takes of a job's config, parsed and checked once (the pipeline builds it at
+    start, before any recording): the policy, the Trainer's arguments, the budget, the protocol
+    (schedule, checkpoint rule, curve steps), the seed and the extra loggers."""
+
+    model: ModelSpec
+    trainer: dict[str, Any]  # checked Trainer arguments plus our own keys (OWN_KEYS); no budget keys
+    budget: Budget
+    protocol: TrainingProtocol
+    seed: int = 0
+    loggers: Any = None  # the `logger:` spec (build_loggers)
+
+    @classmethod
+    def from_cfg(cls, cfg: DictConfig, model: ModelSpec | None = None,
+                 protocol: TrainingProtocol | None = None) -> TrainingPlan:
+        """ValueError naming model.<key> / trainer.<key> / schedule.<key> / eval.checkpoint."""
+        trainer = validate_trainer_cfg(cfg.trainer)
+        raw = OmegaConf.to_container(cfg.trainer, resolve=True) if isinstance(cfg.trainer, DictConfig) \
+            else dict(cfg.trainer)
+        loggers = cfg.get("logger")
+        return cls(model=model or ModelSpec.from_cfg(cfg.model), trainer=trainer, budget=pop_budget_keys(raw),
+                   protocol=protocol or TrainingProtocol.from_cfg(cfg), seed=int(cfg.get("seed", 0)),
+                   loggers=OmegaConf.to_container(loggers, resolve=True) if OmegaConf.is_config(loggers)
+                   else loggers)
+
+
 def _stats_of(datamodule) -> dict:
     stats = getattr(datamodule, "stats", None)
     if stats is None:
@@ -130,23 +159,20 @@ def resumable_train_loader(datamodule, seed: int, world_size: int):
     return exact
 
 
-def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = False,
-                 model: ModelSpec | None = None) -> Path:
-    """Train the policy ``cfg.model`` names (``model._target_``, Bi-ACT by default) per
-    ``cfg.trainer``; returns ``run_dir/checkpoints/last.ckpt``. ``model``: the already parsed
-    ``cfg.model`` (the pipeline parses it once, at start).
+def train_policy(plan: TrainingPlan | DictConfig, datamodule, run_dir: Path, resume: bool = False) -> Path:
+    """Train the policy the plan names (``model._target_``, Bi-ACT by default) per its trainer
+    settings; returns ``run_dir/checkpoints/last.ckpt``. ``plan``: a :class:`TrainingPlan` (the
+    pipeline parses it once, at start) or a whole job config, parsed here (tests, notebooks).
 
     Writes ``run_dir/metrics.csv`` (train/val loss, l1, kl) and ``run_dir/checkpoints/`` (``last.ckpt``
     plus ``best-*.ckpt`` by ``val/loss`` when the data module has a validation set). With ``resume``
     and an existing ``last.ckpt``, continues from it bit-exactly (see exact_resume.py).
     """
     run_dir = Path(run_dir)
-    model = model or ModelSpec.from_cfg(cfg.model)  # ValueError naming model.<key>
-    trainer_kwargs = validate_trainer_cfg(cfg.trainer)
-    budget = pop_budget_keys(OmegaConf.to_container(cfg.trainer, resolve=True)
-                             if isinstance(cfg.trainer, DictConfig) else dict(cfg.trainer))
-    protocol = TrainingProtocol.from_cfg(cfg)  # schedule, checkpoint rule, curve steps
-    seed = int(cfg.get("seed", 0))
+    if not isinstance(plan, TrainingPlan):
+        plan = TrainingPlan.from_cfg(plan)
+    model, protocol, seed, budget = plan.model, plan.protocol, plan.seed, plan.budget
+    trainer_kwargs = copy.deepcopy(plan.trainer)  # popped below; the plan stays as it was
     pl.seed_everything(seed, workers=True)
 
     stats = _stats_of(datamodule)
@@ -185,7 +211,7 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
         trainer_kwargs.pop("progress_refresh_rate", None)
     start_step = _checkpoint_step(resume_from) if resume_from else None
     logger = MetricsCSVLogger(run_dir / "metrics.csv", append=resume_from is not None, resume_step=start_step)
-    logger = [logger, *build_loggers(cfg.get("logger"), run_dir)]  # metrics.csv first, then `logger:`
+    logger = [logger, *build_loggers(plan.loggers, run_dir)]  # metrics.csv first, then `logger:`
     trainer_cls = trainer_class(trainer_kwargs)
     trainer_kwargs.pop("_target_", None)
     trainer_kwargs = apply_budget(budget, trainer_kwargs)
@@ -211,7 +237,7 @@ def train_policy(cfg: DictConfig, datamodule, run_dir: Path, resume: bool = Fals
         trainer.fit(module, train_dataloaders=loader, val_dataloaders=val,
                     ckpt_path=str(resume_from) if resume_from else None, weights_only=True)
     except SIGTERMException:  # Lightning's own SIGTERM path (a signal before our handler took over)
-        from dabi_exp.preemption import Preempted
+        from dabi_exp.run.preemption import Preempted
 
         raise Preempted(f"preempted by SIGTERM: the rerun resumes from {last}") from None
     # ModelCheckpoint saves last.ckpt at validation / epoch ends; max_steps can stop between them.

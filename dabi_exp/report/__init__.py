@@ -1,6 +1,6 @@
 """Aggregation and Table II reports of results files.
 
-- :mod:`dabi_exp.results` (beside :mod:`dabi_exp.recording`, shared by evaluation and report):
+- :mod:`dabi_exp.formats.results` (beside :mod:`dabi_exp.formats.recording`, shared by evaluation and report):
   the ``eval/results.json`` schema (validate / make_cumulative / write / load), re-exported here;
 - :mod:`.paper`: the paper's Table II as data;
 - :mod:`.aggregate`: run / sweep dirs -> :class:`~.aggregate.Collection` (numbers, problems);
@@ -14,7 +14,7 @@
 
 from dabi_exp.report.aggregate import Collection, collect, wilson_interval
 from dabi_exp.report.render import format_markdown, run_table, write_tables
-from dabi_exp.results import (
+from dabi_exp.formats.results import (
     STAGES,
     load_results,
     make_cumulative,

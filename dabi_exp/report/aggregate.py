@@ -22,12 +22,12 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from dabi_exp.objects import ALL_OBJECTS, OBJECTS
+from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS, OBJECTS
 from dabi_exp.report.checkpoints import CurvePoint, load_curve_points
 from dabi_exp.report.discovery import Run, find_runs
 from dabi_exp.report.seeds import SeedStatistics, seed_statistics
-from dabi_exp.results import STAGES, result_stages
-from dabi_exp.task import load_paper_table
+from dabi_exp.formats.results import STAGES, result_stages
+from dabi_exp.tasks.seam import load_paper_table
 
 PUT_IN_DRAWER_PAPER = "dabi_exp.report.paper.PAPER_TABLE2"  # results files that name no task
 
@@ -271,7 +271,7 @@ def build_collection(runs: list[Run], problems: list[str] | None = None) -> Coll
                 trained = OBJECTS[obj].trained if obj in OBJECTS else trained
                 problems.append(
                     f"method {method!r} object {obj!r}: runs disagree on 'trained'; "
-                    f"using {trained} ({'dabi_exp.objects' if obj in OBJECTS else 'the first run'})"
+                    f"using {trained} ({'dabi_exp.tasks.put_in_drawer.objects' if obj in OBJECTS else 'the first run'})"
                 )
             counts = {s: 0 for s in stages}
             n = 0

@@ -8,7 +8,7 @@ the old copy of a job or the new one, never half of it.
 
 :func:`restore_jobs` goes the other way: it puts the archived records of finished jobs back into a
 sweep dir that lacks them (a fresh clone has no ``outputs/``), so a rerun of the sweep skips those
-jobs (:mod:`dabi_exp.run_state`) instead of training them again.
+jobs (:mod:`dabi_exp.run.run_state`) instead of training them again.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from dabi_exp.atomic_io import atomic_directory, atomic_write_bytes
+from dabi_exp.util.atomic_io import atomic_directory, atomic_write_bytes
 from dabi_exp.report.discovery import JOB_ERROR_NAME, find_job_dirs, is_run_dir
-from dabi_exp.results import RESULTS_RELPATH
+from dabi_exp.formats.results import RESULTS_RELPATH
 
 # What a job dir keeps in the archive (relative paths; globs allowed). Everything the table app
 # reads, and what says how the run was made.

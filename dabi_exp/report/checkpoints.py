@@ -29,10 +29,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dabi_exp.report.seeds import MethodSeeds, SeedCount, format_pct, full_task_counts, method_seeds
-from dabi_exp.results import RESULTS_RELPATH, load_results
+from dabi_exp.formats.results import RESULTS_RELPATH, load_results
 
-if TYPE_CHECKING:  # aggregate imports this module
-    from dabi_exp.report.aggregate import Run
+if TYPE_CHECKING:
+    from dabi_exp.report.discovery import Run
 
 CHECKPOINT_STEP = "checkpoint_step"
 OPTIMIZER_STEPS = "steps"

@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from dabi_exp.results import RESULTS_RELPATH, load_results
+from dabi_exp.formats.results import RESULTS_RELPATH, load_results
 
 _MAX_DEPTH = 4  # how deep below a sweep dir job dirs are looked for (nested hydra.sweep.subdir)
 
@@ -118,7 +118,7 @@ def _describe(job: Path) -> str:
     return f"{job} ({' '.join(overrides)})" if overrides else str(job)
 
 
-JOB_ERROR_NAME = ".job_error.txt"  # the job process's failure, written by dabi_exp.job_process
+JOB_ERROR_NAME = ".job_error.txt"  # the job process's failure, written by dabi_exp.run.job_process
 
 
 def _job_error(job: Path) -> str:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from dabi_exp.augment.base import Augmenter
-from dabi_exp.recording import Episode
+from dabi_exp.formats.recording import Episode
 
 
 def plot_pairing(episode: Episode, augmenter: Augmenter, out: str | Path, method: str = "",

@@ -7,7 +7,7 @@ paper's Total column (equal to Close everywhere in the paper).
 
 from __future__ import annotations
 
-from dabi_exp.objects import ALL_OBJECTS
+from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS
 
 PAPER_TRIALS_PER_OBJECT = 5
 PAPER_COLUMNS: tuple[str, ...] = ("open", "pick", "move", "place", "close", "total")

@@ -11,7 +11,7 @@ import io
 import math
 from pathlib import Path
 
-from dabi_exp.atomic_io import atomic_write_bytes, atomic_write_text
+from dabi_exp.util.atomic_io import atomic_write_bytes, atomic_write_text
 from dabi_exp.report.aggregate import Collection
 from dabi_exp.report.checkpoints import (
     OPTIMIZER_STEPS,
@@ -33,7 +33,7 @@ from dabi_exp.report.statistics import (
     smallest_holm_p,
     smallest_sign_flip_p,
 )
-from dabi_exp.results import STAGES
+from dabi_exp.formats.results import STAGES
 
 # Put-in-Drawer's csv header; a task's own is method, object, trained, <its stages>, total, trials.
 CSV_COLUMNS: tuple[str, ...] = (

@@ -22,7 +22,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from dabi_exp.report import statistics as st
-from dabi_exp.results import result_stages
+from dabi_exp.formats.results import result_stages
 
 SUMMARY_COLUMNS: tuple[str, ...] = ("method", "seeds", "trials", "total", "ci_low", "ci_high")
 COMPARISON_COLUMNS: tuple[str, ...] = (

@@ -12,7 +12,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from dabi_exp.atomic_io import atomic_write_text
+from dabi_exp.util.atomic_io import atomic_write_text
 
 MANIFEST_NAME = "manifest.json"
 VERSION = 1
@@ -30,7 +30,7 @@ def _files(root: Path) -> list[Path]:
 
 def write_manifest(root: str | Path) -> Path:
     """Describe every file now under ``root`` (frame caches included) in ``root/manifest.json``."""
-    from dabi_exp.recording import episode_dirs
+    from dabi_exp.formats.recording import episode_dirs
 
     root = Path(root)
     files = {p.relative_to(root).as_posix(): {"size": p.stat().st_size, "sha256": _sha256(p)}
@@ -41,7 +41,7 @@ def write_manifest(root: str | Path) -> Path:
 
 def manifest_problem(root: str | Path) -> str | None:
     """None when ``root`` still matches its manifest, else the first mismatch found."""
-    from dabi_exp.recording import episode_dirs
+    from dabi_exp.formats.recording import episode_dirs
 
     root = Path(root)
     path = root / MANIFEST_NAME

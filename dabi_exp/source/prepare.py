@@ -18,8 +18,8 @@ from filelock import FileLock
 from omegaconf import DictConfig, OmegaConf
 
 import dabi_exp
-from dabi_exp.atomic_io import atomic_directory
-from dabi_exp.recording import RecordingError, load_dataset, load_dataset_info
+from dabi_exp.util.atomic_io import atomic_directory
+from dabi_exp.formats.recording import RecordingError, load_dataset, load_dataset_info
 from dabi_exp.source.manifest import manifest_problem, write_manifest
 
 log = logging.getLogger(__name__)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dabi_exp.recording import Episode
+from dabi_exp.formats.recording import Episode
 
 
 def summarize(root: Path, episodes: list[Episode], info: dict) -> str:

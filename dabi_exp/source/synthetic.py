@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dabi_exp.recording import (
+from dabi_exp.formats.recording import (
     N_JOINTS,
     CameraStream,
     Episode,

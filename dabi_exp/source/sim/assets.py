@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pybullet as p
 
-from dabi_exp.atomic_io import atomic_write_text
-from dabi_exp.objects import OBJECTS
+from dabi_exp.util.atomic_io import atomic_write_text
+from dabi_exp.tasks.put_in_drawer.objects import OBJECTS
 
 from . import kinematics as K
 

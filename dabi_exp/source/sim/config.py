@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dabi_exp.objects import check_object_names
+from dabi_exp.tasks.put_in_drawer.objects import check_object_names
 
 
 def _positive(cfg, key: str, where: str) -> float:

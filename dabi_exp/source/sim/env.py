@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dabi_exp.task import TaskEnv
+from dabi_exp.tasks.seam import TaskEnv
 
 from .camera_timing import LiveCamera
 from .control import JointObserver, encoder, follower_ref
@@ -89,7 +89,7 @@ class PutInDrawerEnv(SimRig, TaskEnv):
 
     # -- API -------------------------------------------------------------------------------------
     def reset(self, object_name: str, seed: int) -> Observation:
-        from dabi_exp.objects import check_object_names
+        from dabi_exp.tasks.put_in_drawer.objects import check_object_names
 
         check_object_names([object_name], "PutInDrawerEnv.reset")
         pl, _ = self.place_object(object_name, seed, range_scale=self.placement_range)

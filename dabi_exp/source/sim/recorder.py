@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from dabi_exp.objects import OBJECTS, STAGES
-from dabi_exp.recording import CameraStream, Episode, save_episode, write_dataset_info
+from dabi_exp.tasks.put_in_drawer.objects import OBJECTS, STAGES
+from dabi_exp.formats.recording import CameraStream, Episode, save_episode, write_dataset_info
 
 from .config import as_cfg, check_source_cfg
 from .scene import CAMERA_NAMES

@@ -1,5 +1,5 @@
 """``eval/results.json``: the per-run evaluation results, a contract between evaluation (which
-writes it) and report (which reads it), so it lives beside :mod:`dabi_exp.recording`.
+writes it) and report (which reads it), so it lives beside :mod:`dabi_exp.formats.recording`.
 
 Schema::
 
@@ -29,9 +29,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from dabi_exp.atomic_io import atomic_write_text
-from dabi_exp.objects import ALL_OBJECTS, OBJECTS
-from dabi_exp.objects import STAGES as _STAGES
+from dabi_exp.util.atomic_io import atomic_write_text
+from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS, OBJECTS
+from dabi_exp.tasks.put_in_drawer.objects import STAGES as _STAGES
 
 STAGES: tuple[str, ...] = tuple(_STAGES)
 RESULTS_RELPATH = Path("eval") / "results.json"

@@ -23,7 +23,7 @@ def machine_cores() -> int:
 def job_threads(requested, parallel_jobs: int | None, cores: int | None = None) -> int:
     """``requested`` threads, or with ``auto`` the cores divided among ``parallel_jobs`` jobs
     (one thread each when jobs >= cores)."""
-    from dabi_exp.config_values import check_threads
+    from dabi_exp.util.config_values import check_threads
 
     if check_threads(requested) not in (None, "auto"):
         return int(requested)

@@ -60,7 +60,7 @@ hydra:
     # One multirun per sweep dir: a second one on the same hydra.sweep.dir refuses, naming the
     # first (wait_s: seconds to wait for it instead).
     sweep_lock:
-      _target_: dabi_exp.sweep_lock.SweepLockCallback
+      _target_: dabi_exp.run.sweep_lock.SweepLockCallback
       wait_s: 0
     # At the end of a multirun: table2.{md,csv,tex,png} at the sweep root.
     table2:

@@ -1,4 +1,4 @@
-"""Write an :class:`~dabi_exp.recording.Episode` as a rosbag2 with rosbags' own ``Writer``.
+"""Write an :class:`~dabi_exp.formats.recording.Episode` as a rosbag2 with rosbags' own ``Writer``.
 
 What a bilateral rig would log: two ``sensor_msgs/JointState`` topics (leader, follower) at the
 robot rate and one image topic per camera at its own rate, header stamps on a wall clock that
@@ -12,8 +12,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from dabi_exp.convert.ros2 import COMPRESSED_IMAGE, IMAGE, JOINT_STATE
-from dabi_exp.recording import N_JOINTS, Episode
+from dabi_exp.formats.ros2 import COMPRESSED_IMAGE, IMAGE, JOINT_STATE
+from dabi_exp.formats.recording import N_JOINTS, Episode
 
 DEFAULT_JOINTS = ("joint1", "joint2", "joint3", "joint4", "gripper")
 

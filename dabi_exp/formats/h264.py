@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dabi_exp.atomic_io import publish_mode
+from dabi_exp.util.atomic_io import publish_mode
 
 CODEC = "libx264"
 PIX_FMT = "yuv420p"

@@ -25,10 +25,10 @@ import cv2
 import numpy as np
 import yaml
 
-from dabi_exp.convert import lerobot_layout as L
-from dabi_exp.convert.ros2 import ConvertError
-from dabi_exp.objects import OBJECTS
-from dabi_exp.recording import (
+from dabi_exp.formats import lerobot_layout as L
+from dabi_exp.formats.ros2 import ConvertError
+from dabi_exp.tasks.put_in_drawer.objects import OBJECTS
+from dabi_exp.formats.recording import (
     JOINTS,
     ROBOT_COLUMNS,
     STATE_DIM,

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from dabi_exp.objects import OBJECTS
-from dabi_exp.recording import N_JOINTS, ROBOT_COLUMNS
+from dabi_exp.tasks.put_in_drawer.objects import OBJECTS
+from dabi_exp.formats.recording import N_JOINTS, ROBOT_COLUMNS
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 COMPRESSED_IMAGE = "sensor_msgs/msg/CompressedImage"
@@ -407,8 +407,8 @@ def write_bag_episode(ep: BagEpisode, path: Path, video: bool = False) -> None:
 def _write_video(cam_dir: Path, frames: list[tuple[bytes, str]], t: np.ndarray, bag: Path, name: str) -> None:
     import cv2
 
-    from dabi_exp.h264 import H264Writer
-    from dabi_exp.recording import VIDEO_NAME
+    from dabi_exp.formats.h264 import H264Writer
+    from dabi_exp.formats.recording import VIDEO_NAME
 
     with H264Writer(cam_dir / VIDEO_NAME, fps=1.0 / float(np.median(np.diff(t))), crf=18) as writer:
         for i, (data, _suffix) in enumerate(frames):

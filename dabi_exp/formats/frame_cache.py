@@ -1,6 +1,6 @@
 """Decoded camera frames cached as a uint8 ``.npy`` memmap beside the frame files.
 
-The recording format (:mod:`dabi_exp.recording`) decides which files hold a camera's frames and
+The recording format (:mod:`dabi_exp.formats.recording`) decides which files hold a camera's frames and
 how to decode them; this module only keeps the decoded array next to them, keyed by the files'
 names, sizes and modification times, so a changed recording is decoded again and an unchanged one
 is read by index at memory speed. Read-only recordings get their cache under ``$DABI_CACHE``.
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dabi_exp.atomic_io import atomic_file, atomic_write_text
+from dabi_exp.util.atomic_io import atomic_file, atomic_write_text
 
 CACHE_DIRNAME = ".cache"
 

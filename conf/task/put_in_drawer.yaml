@@ -18,7 +18,7 @@ objects:
 paper_table: dabi_exp.report.paper.PAPER_TABLE2
 # As printed above the tables.
 title: Put-in-Drawer
-# The rollout env (a dabi_exp.task.TaskEnv), built with source_cfg = the run's sim settings (the
+# The rollout env (a dabi_exp.tasks.seam.TaskEnv), built with source_cfg = the run's sim settings (the
 # demos' own source when source=sim, eval.env_source otherwise) and the other keys here.
 env:
   _target_: dabi_exp.source.sim.env.PutInDrawerEnv

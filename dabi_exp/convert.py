@@ -12,11 +12,12 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from dabi_exp.convert import ConvertError, convert
-from dabi_exp.recording import RecordingError
+from dabi_exp.formats.convert import ConvertError, convert
+from dabi_exp.formats.recording import RecordingError
+from dabi_exp.util.config_dir import CONF_DIR
 
 
-@hydra.main(config_path="../conf", config_name="convert", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name="convert", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
         print(convert(cfg))

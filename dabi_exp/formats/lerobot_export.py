@@ -39,9 +39,9 @@ import numpy as np
 
 from dabi_exp.augment.base import Augmenter
 from dabi_exp.augment.index_window import nearest_index
-from dabi_exp.convert import lerobot_layout as L
-from dabi_exp.convert.ros2 import ConvertError
-from dabi_exp.recording import (
+from dabi_exp.formats import lerobot_layout as L
+from dabi_exp.formats.ros2 import ConvertError
+from dabi_exp.formats.recording import (
     JOINTS,
     QUANTITIES,
     STATE_DIM,
@@ -162,7 +162,7 @@ def export_lerobot(recording: Path, dest: Path, out_cfg, export_cfg, window_cfg=
     import pyarrow.parquet as pq
 
     from dabi_exp.augment.by_name import augmenter_by_name
-    from dabi_exp.h264 import H264Writer
+    from dabi_exp.formats.h264 import H264Writer
 
     start = time.perf_counter()
     recording = Path(recording)

@@ -20,7 +20,7 @@ import json
 
 import numpy as np
 
-from dabi_exp.recording import plain_values
+from dabi_exp.formats.recording import plain_values
 
 CODEBASE_VERSION = "v3.0"
 CHUNKS_SIZE = 1000  # files per chunk directory

@@ -10,7 +10,7 @@ format so both meet at :func:`load_dataset`::
     <dataset>/episode_0000/cameras/<name>/000000.png ...   or a single video.mp4
 
 Loading validates everything and raises :class:`RecordingError` naming the file and the problem.
-Decoded frames go through :mod:`dabi_exp.frame_cache` (a uint8 memmap beside the frames), so
+Decoded frames go through :mod:`dabi_exp.formats.frame_cache` (a uint8 memmap beside the frames), so
 training reads frames by index at memory speed.
 """
 
@@ -24,8 +24,8 @@ import cv2
 import numpy as np
 import yaml
 
-from dabi_exp.atomic_io import atomic_directory, atomic_write_text
-from dabi_exp.frame_cache import cached_frames, write_frame_cache
+from dabi_exp.util.atomic_io import atomic_directory, atomic_write_text
+from dabi_exp.formats.frame_cache import cached_frames, write_frame_cache
 
 FORMAT = "dabi-recording/1"
 JOINTS: tuple[str, ...] = ("j0", "j1", "j2", "j3", "gripper")
@@ -164,7 +164,7 @@ def save_episode(episode: Episode, path: str | Path, image_format: str = "png") 
 
 
 def _write_camera_video(path: Path, frames: np.ndarray, t: np.ndarray, name: str) -> None:
-    from dabi_exp.h264 import write_video
+    from dabi_exp.formats.h264 import write_video
 
     if frames.shape[1] % 2 or frames.shape[2] % 2:
         raise ValueError(f"camera {name!r}: H.264 (yuv420p) needs even frame sizes, got "

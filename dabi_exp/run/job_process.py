@@ -8,7 +8,7 @@ only waits: a child that dies by a signal becomes an ordinary failed job with a 
 job's own log, the other jobs go on, and the table callback still writes the sweep's tables. A
 child's own exception is logged, with its traceback, in the job's log file as well.
 
-    python -m dabi_exp.job_process CONFIG.yaml RUN_DIR PARALLEL_JOBS LOG_FILE ERROR_FILE
+    python -m dabi_exp.run.job_process CONFIG.yaml RUN_DIR PARALLEL_JOBS LOG_FILE ERROR_FILE
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def _submitit_requeue_signal() -> int | None:
 
 def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None,
                     log_file: str | Path | None) -> None:
-    """Run :func:`dabi_exp.pipeline.run_pipeline` for ``cfg`` in a child process and wait."""
+    """Run :func:`dabi_exp.run.pipeline.run_pipeline` for ``cfg`` in a child process and wait."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg_file = run_dir / ".job_config.yaml"
@@ -60,9 +60,9 @@ def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | N
     # resolved here: ${hydra:...} interpolations need this process's HydraConfig
     cfg_file.write_text(OmegaConf.to_yaml(cfg, resolve=True), encoding="utf-8")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
-    cmd = [sys.executable, "-m", "dabi_exp.job_process", str(cfg_file), str(run_dir),
+    cmd = [sys.executable, "-m", "dabi_exp.run.job_process", str(cfg_file), str(run_dir),
            str(parallel_jobs or 0), str(log_file or ""), str(err_file)]
-    from dabi_exp.preemption import REQUEUE_EXIT, SIGNALS
+    from dabi_exp.run.preemption import REQUEUE_EXIT, SIGNALS
 
     proc = subprocess.Popen(cmd, env=env)
     # A preemption signal to this (launcher) process goes to the job process, which checkpoints and
@@ -127,9 +127,9 @@ def _child(cfg_file: str, run_dir: str, parallel_jobs: str, log_file: str, err_f
     for h in handlers:
         h.setFormatter(fmt)
         root.addHandler(h)
-    from dabi_exp import preemption
-    from dabi_exp.pipeline import run_pipeline
-    from dabi_exp.recording import RecordingError
+    from dabi_exp.run import preemption
+    from dabi_exp.run.pipeline import run_pipeline
+    from dabi_exp.formats.recording import RecordingError
 
     preemption.install()  # SIGTERM/SIGUSR1/SIGUSR2: checkpoint, then exit with REQUEUE_EXIT
 

@@ -74,7 +74,7 @@ def resume_mode(value: Any) -> str:
 def plan_run(cfg: DictConfig, run_dir: str | Path) -> str:
     """:data:`FRESH`, :data:`RESUME` or :data:`SKIP` for ``cfg`` in ``run_dir``; raises
     ValueError naming the differing keys when the dir holds another experiment."""
-    from dabi_exp.results import RESULTS_RELPATH
+    from dabi_exp.formats.results import RESULTS_RELPATH
 
     mode = resume_mode(cfg.get("resume", "auto"))
     run_dir = Path(run_dir)

@@ -127,7 +127,7 @@ class Task:
         env = cfg.get("env")
         if env is not None and not (isinstance(env, Mapping) and isinstance(env.get("_target_"), str)):
             raise ValueError(f"{key}.env must be null (nothing to roll out) or hold a _target_ "
-                             f"(a dabi_exp.task.TaskEnv subclass), got {env!r}")
+                             f"(a dabi_exp.tasks.seam.TaskEnv subclass), got {env!r}")
         return cls(name, tuple(stages), objs, paper, title, env)
 
     def check_objects(self, names: Iterable[str], where: str) -> list[str]:
@@ -141,7 +141,7 @@ class Task:
 
     def env_class(self) -> type:
         """The env's class, resolved and type-checked without building anything."""
-        from dabi_exp.targets import resolve_target
+        from dabi_exp.util.targets import resolve_target
 
         if self.env is None:
             raise ValueError(f"task {self.name!r} has no env (task.env is null): nothing to roll out in")
@@ -150,7 +150,7 @@ class Task:
     def make_env(self, source_cfg) -> TaskEnv:
         """Build the env with ``source_cfg`` (the sim settings of the rollouts) and the rest of
         ``task.env`` as keyword arguments."""
-        from dabi_exp.targets import instantiate_checked
+        from dabi_exp.util.targets import instantiate_checked
 
         self.env_class()
         return instantiate_checked(self.env, TaskEnv, "task.env", source_cfg=source_cfg)
@@ -181,7 +181,7 @@ def load_task(name: str = "put_in_drawer") -> Task:
     """A packaged task by name (``conf/task/<name>.yaml``), outside any Hydra app."""
     from omegaconf import OmegaConf
 
-    from dabi_exp.conf import CONF_DIR
+    from dabi_exp.util.config_dir import CONF_DIR
 
     path = CONF_DIR / "task" / f"{name}.yaml"
     if not path.is_file():
@@ -200,7 +200,7 @@ def env_source_cfg(source_cfg, eval_cfg):
     sim-trained policy is rolled out in the sim it was trained in)."""
     from omegaconf import OmegaConf
 
-    from dabi_exp.conf import CONF_DIR
+    from dabi_exp.util.config_dir import CONF_DIR
 
     choice = eval_cfg.get("env_source") if eval_cfg is not None else None
     if choice is None:

@@ -13,15 +13,17 @@ from typing import TYPE_CHECKING
 
 from omegaconf import DictConfig, OmegaConf
 
-from dabi_exp.atomic_io import atomic_write_text
+from dabi_exp.util.atomic_io import atomic_write_text
 from dabi_exp.augment import Augmenter
-from dabi_exp.recording import RecordingError, load_dataset
+from dabi_exp.formats.recording import RecordingError, load_dataset
 from dabi_exp.source import prepare_recordings, source_kind
-from dabi_exp.targets import instantiate_checked
-from dabi_exp.task import Task, check_env_source, env_source_cfg
+from dabi_exp.util.targets import instantiate_checked
+from dabi_exp.tasks.seam import Task, check_env_source
 
 if TYPE_CHECKING:
+    from dabi_exp.evaluation.checkpoints import EvaluationPlan
     from dabi_exp.policy.plugin import ModelSpec
+    from dabi_exp.policy.training import TrainingPlan
 
 log = logging.getLogger(__name__)
 
@@ -42,11 +44,17 @@ def check_sim_window(augmenter: Augmenter, source_cfg: DictConfig) -> None:
 
 @dataclass(frozen=True)
 class RunPlan:
-    """The parts of one job's config that are parsed into objects, once, at start."""
+    """One job's config parsed into objects, once, at start: each stage then takes its part of
+    the plan, not the whole config."""
 
     augmenter: Augmenter
     task: Task
-    model: ModelSpec  # the policy class (model._target_) and its typed config
+    training: TrainingPlan  # the policy, Trainer settings, budget, protocol, seed, loggers
+    evaluation: EvaluationPlan  # the task env's source, eval settings, method, seed, protocol
+
+    @property
+    def model(self) -> ModelSpec:  # the policy class (model._target_) and its typed config
+        return self.training.model
 
 
 def check_config(cfg: DictConfig) -> Augmenter:
@@ -57,10 +65,12 @@ def check_config(cfg: DictConfig) -> Augmenter:
 def parse_run(cfg: DictConfig) -> RunPlan:
     """Check everything that can be checked before any recording or training starts, and keep
     what was parsed (each part then gets only what it needs)."""
-    from dabi_exp.config_values import check_seed, check_threads
+    from dabi_exp.evaluation.checkpoints import EvaluationPlan
     from dabi_exp.policy.plugin import ModelSpec
-    from dabi_exp.policy.training import validate_trainer_cfg
-    from dabi_exp.run_state import resume_mode
+    from dabi_exp.policy.protocol import TrainingProtocol
+    from dabi_exp.policy.training import TrainingPlan
+    from dabi_exp.run.run_state import resume_mode
+    from dabi_exp.util.config_values import check_seed, check_threads
 
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
@@ -71,8 +81,9 @@ def parse_run(cfg: DictConfig) -> RunPlan:
     if kind == "sim" and cfg.augment.get("ratio", "auto") == "auto":
         check_sim_window(augmenter, cfg.source)
     model = ModelSpec.from_cfg(cfg.model)  # model._target_ checked, then ValueError naming model.<key>
-    validate_trainer_cfg(cfg.trainer)  # ValueError naming trainer.<key>
-    check_protocol_cfg(cfg)  # data.sampling/split, schedule.*, eval.checkpoint/curve_steps
+    protocol = TrainingProtocol.from_cfg(cfg)  # schedule.*, eval.checkpoint/curve_steps
+    training = TrainingPlan.from_cfg(cfg, model=model, protocol=protocol)  # ValueError naming trainer.<key>
+    check_protocol_cfg(cfg, protocol)  # data.sampling/split against the checkpoint rule
     from dabi_exp.policy.loggers import check_logger_spec
 
     check_logger_spec(cfg.get("logger"))  # ValueError naming logger[i]
@@ -80,18 +91,20 @@ def parse_run(cfg: DictConfig) -> RunPlan:
         from dabi_exp.evaluation.evaluator import check_eval_cfg
 
         check_eval_cfg(cfg.eval, task)
-        check_env_source(task, env_source_cfg(cfg.source, cfg.eval))
-    return RunPlan(augmenter, task, model)
+    evaluation = EvaluationPlan.from_cfg(cfg, task=task, protocol=protocol)  # ValueError naming eval.env_source
+    if cfg.eval.enabled and task.env is not None:
+        check_env_source(task, evaluation.env_source)
+    return RunPlan(augmenter, task, training, evaluation)
 
 
-def check_protocol_cfg(cfg: DictConfig) -> None:
+def check_protocol_cfg(cfg: DictConfig, protocol=None) -> None:
     from dabi_exp.data.sampling import check_sampling
     from dabi_exp.data.split import check_split
     from dabi_exp.policy.protocol import TrainingProtocol
 
     check_sampling(str(cfg.data.get("sampling", "frames")))
     check_split(str(cfg.data.get("split", "episodes")))
-    protocol = TrainingProtocol.from_cfg(cfg)
+    protocol = protocol or TrainingProtocol.from_cfg(cfg)
     if protocol.rule == "best_val" and float(cfg.data.val_fraction) == 0:
         raise ValueError("eval.checkpoint=best_val needs a validation set: data.val_fraction is 0")
 
@@ -128,8 +141,8 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
 
     from dabi_exp.data import DabiDataModule
     from dabi_exp.policy.training import train_policy
-    from dabi_exp.run_state import RESUME, SKIP, plan_run
-    from dabi_exp.threads import job_threads, launcher_jobs
+    from dabi_exp.run.run_state import RESUME, SKIP, plan_run
+    from dabi_exp.run.threads import job_threads, launcher_jobs
 
     run_dir = Path(run_dir)
     route_lightning_logs_through_hydra()
@@ -137,7 +150,7 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
     plan = plan_run(cfg, run_dir)  # ValueError naming the keys when run_dir holds another experiment
     if plan == SKIP:
         from dabi_exp.report import run_table
-        from dabi_exp.results import RESULTS_RELPATH, load_results
+        from dabi_exp.formats.results import RESULTS_RELPATH, load_results
 
         log.info("%s already holds %s for this config: skipping (resume=false trains again)",
                  run_dir, RESULTS_RELPATH)
@@ -154,7 +167,7 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
             raise
         raise RecordingError(f"{e} (generated recordings: delete {root} to record them again)") from None
     if not getattr(parsed.augmenter, "trains_policy", True):  # augment=replay: Table II's blind floor
-        return run_blind_replay(cfg, run_dir, episodes, parsed.task)
+        return run_blind_replay(parsed.evaluation, cfg.eval.enabled, run_dir, episodes)
     datamodule = DabiDataModule(episodes, parsed.augmenter, chunk_size=cfg.data.chunk_size,
                                 batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
                                 split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers,
@@ -163,7 +176,7 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
                                 label_keys=parsed.model.cls.label_keys(parsed.model.config))
     datamodule.setup()  # plan errors (e.g. a non-integer ratio) surface before training
     log.info("Method %s: %s", cfg.method, datamodule.train_dataset.describe())
-    checkpoint = train_policy(cfg, datamodule, run_dir, resume=plan == RESUME, model=parsed.model)
+    checkpoint = train_policy(parsed.training, datamodule, run_dir, resume=plan == RESUME)
     record_training_run(cfg, run_dir)
     if not cfg.eval.enabled:
         log.info("eval.enabled=false: skipping evaluation")
@@ -174,24 +187,21 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
     from dabi_exp.evaluation.checkpoints import evaluate_run
     from dabi_exp.report import run_table
 
-    results = evaluate_run(cfg, run_dir, task=parsed.task)  # eval.checkpoint's checkpoint, then eval.curve_steps
+    results = evaluate_run(parsed.evaluation, run_dir)  # eval.checkpoint's checkpoint, then eval.curve_steps
     print(run_table(run_dir))
     return results
 
 
-def run_blind_replay(cfg: DictConfig, run_dir: Path, episodes, task) -> dict | None:
+def run_blind_replay(evaluation: EvaluationPlan, eval_enabled: bool, run_dir: Path, episodes) -> dict | None:
     """The ``replay`` job of a sweep: no training; the demos replayed open loop on the same
     evaluation set as every method, written where a method's results go."""
-    from dabi_exp.task import env_source_cfg
-
-    env_source = env_source_cfg(cfg.source, cfg.eval)
-    if not cfg.eval.enabled or source_kind(env_source) != "sim":
+    if not eval_enabled or source_kind(evaluation.env_source) != "sim":
         log.info("augment=replay needs eval.enabled and a simulated env source: nothing to do")
         return None
     from dabi_exp.evaluation.replay import evaluate_replay
     from dabi_exp.report import run_table
 
-    results = evaluate_replay(episodes, env_source, cfg.eval, run_dir / "eval", method=str(cfg.method),
-                              seed=int(cfg.seed), task=task)
+    results = evaluate_replay(episodes, evaluation.env_source, evaluation.eval, run_dir / "eval",
+                              method=evaluation.method, seed=evaluation.seed, task=evaluation.task)
     print(run_table(run_dir))
     return results
