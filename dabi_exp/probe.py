@@ -44,19 +44,21 @@ def probe_run(checkpoint: Path, recordings: Path | None = None) -> dict:
     from dabi_exp.policy.inference import load_policy
     from dabi_exp.formats.recording import load_dataset
     from dabi_exp.source.prepare import prepare_recordings, source_kind
+    from dabi_exp.tasks.seam import Task, default_task
 
     checkpoint = Path(checkpoint)
     run_dir = run_of(checkpoint)
     cfg = OmegaConf.load(run_dir / "config_resolved.yaml")
     if recordings is not None and not Path(recordings).is_dir():
         raise ValueError(f"recordings={recordings}: no such directory")
-    root = recordings or prepare_recordings(cfg.source, cfg.cache_dir)
+    task = Task.from_cfg(cfg.task) if cfg.get("task") is not None else default_task()
+    root = recordings or prepare_recordings(cfg.source, cfg.cache_dir, task=task)
     episodes = load_dataset(root, progress=False)
     out: dict = {"run_dir": str(run_dir), "checkpoint": str(checkpoint), "recordings": str(root)}
     if source_kind(cfg.source) == "sim":
-        from dabi_exp.source.sim.footprint import pixel_footprint
-
-        out["pixel_footprint"] = pixel_footprint(cfg.source, str(episodes[0].meta.get("object")))
+        footprint = task.footprint(cfg.source, str(episodes[0].meta.get("object")))
+        if footprint is not None:
+            out["pixel_footprint"] = footprint
     found = probe_policy(load_policy(checkpoint), episodes)
     out["linear_probe_r2"] = found["linear_probe"]["r2"]
     out["swap_ratio"] = found["image_swap"]["ratio"]
@@ -67,7 +69,7 @@ def probe_run(checkpoint: Path, recordings: Path | None = None) -> dict:
 def describe(result: dict) -> str:
     lines = []
     if "pixel_footprint" in result:
-        from dabi_exp.source.sim.footprint import describe_footprint
+        from dabi_exp.tasks.seam import describe_footprint
 
         lines.append(describe_footprint(result["pixel_footprint"]))
     lp, sw = result["linear_probe"], result["image_swap"]

@@ -19,13 +19,18 @@ from dabi_exp.util.config_dir import CONF_DIR
 
 
 def record(cfg: DictConfig) -> str:
-    root = prepare_recordings(cfg.source, cfg.cache_dir)
+    from dabi_exp.tasks import Task
+
+    task = Task.from_cfg(cfg.task)
+    root = prepare_recordings(cfg.source, cfg.cache_dir, task=task)
     episodes = load_dataset(root, progress=True)
     summary = summarize(root, episodes, load_dataset_info(root))
     if source_kind(cfg.source) == "sim":  # can the cameras show the object? (a policy must see it)
-        from dabi_exp.source.sim.footprint import describe_footprint, pixel_footprint
+        footprint = task.footprint(cfg.source, str(episodes[0].meta.get("object")))
+        if footprint is not None:
+            from dabi_exp.tasks.seam import describe_footprint
 
-        summary += "\n" + describe_footprint(pixel_footprint(cfg.source, str(episodes[0].meta.get("object"))))
+            summary += "\n" + describe_footprint(footprint)
     return summary
 
 

@@ -107,7 +107,7 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
     objects = eval_objects(eval_cfg, task)
     trials = int(eval_cfg.trials)
-    plan = evaluation_set(source_cfg, eval_cfg, seed, objects)  # object-major, the same for every method/seed
+    plan = evaluation_set(source_cfg, eval_cfg, seed, objects, task=task)  # object-major, the same for every method/seed
     results = {"method": method, "seed": int(seed), **task.results_fields(), "checkpoint": str(checkpoint),
                "objects": [], "placement_seed": eval_cfg.get("placement_seed"),
                # evaluation's code/torch/threads, and training's as stored in the checkpoint

@@ -66,27 +66,19 @@ def eval_objects(eval_cfg: DictConfig, task) -> list[str]:
 
 
 def evaluation_set(source_cfg: DictConfig, eval_cfg: DictConfig, seed: int,
-                   objects: list[str] | None = None) -> list[EvalTrial]:
-    """Every (object, trial) of a run in order (``objects``, default ``eval.objects`` of
-    Put-in-Drawer), with its
-    seed and, for a sim source, its placement (computed without a simulator, so lock-step
-    evaluators and tests see the same set as the env; None for a task env without placements)."""
-    from dabi_exp.source.sim.placement import draw_placement, in_demo_range
+                   objects: list[str] | None = None, task=None) -> list[EvalTrial]:
+    """Every (object, trial) of a run in order (``objects``, default ``eval.objects`` of the task,
+    Put-in-Drawer when none is given), with its seed and the placement the task's
+    ``sim.placements`` hook records for it (None for a task without one)."""
+    from dabi_exp.tasks.seam import default_task
 
+    task = task or default_task()
     scale = float(eval_cfg.get("placement_range", 1.0))
-    scene = source_cfg.get("scene") if hasattr(source_cfg, "get") else None
-    sim = scene is not None and "object_jitter" in scene
     if objects is None:
-        from dabi_exp.tasks.seam import default_task
-
-        objects = eval_objects(eval_cfg, default_task())
+        objects = eval_objects(eval_cfg, task)
     out = []
     for name in objects:
         for trial in range(int(eval_cfg.trials)):
             s = trial_seed(eval_cfg, seed, trial, str(name))
-            placement = None
-            if sim:
-                pl = draw_placement(scene, s, scale)
-                placement = {**pl.as_meta(), "in_demo_range": in_demo_range(scene, pl)}
-            out.append(EvalTrial(str(name), trial, s, placement))
+            out.append(EvalTrial(str(name), trial, s, task.placement(source_cfg, s, scale)))
     return out

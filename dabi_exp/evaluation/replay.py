@@ -44,6 +44,11 @@ class ReplayPolicy:
         return a[None]
 
 
+def _frames(episode: Episode) -> int:
+    """Frames of the episode's first camera (robot samples per frame = the replay's ratio)."""
+    return min(len(stream.t) for stream in episode.cameras.values()) if episode.cameras else 0
+
+
 def demo_for_trial(episodes: list[Episode], object_name: str, trial: int) -> Episode:
     own = [ep for ep in episodes if ep.meta.get("object") == object_name]
     pool = own or list(episodes)
@@ -52,11 +57,10 @@ def demo_for_trial(episodes: list[Episode], object_name: str, trial: int) -> Epi
 
 def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: DictConfig,
                     out_dir: str | Path, method: str, seed: int, task=None) -> dict:
-    """Replay ``episodes`` on the evaluation set (the sim's Put-in-Drawer) and write
-    ``out_dir/results.json``."""
-    from dabi_exp.evaluation.evaluator import check_eval_cfg, trial_record
+    """Replay ``episodes`` on the evaluation set in the task's env (default: Put-in-Drawer) and
+    write ``out_dir/results.json``."""
+    from dabi_exp.evaluation.evaluator import check_eval_cfg, make_eval_env, trial_record
     from dabi_exp.evaluation.placements import eval_objects
-    from dabi_exp.source.sim.env import PutInDrawerEnv
     from dabi_exp.tasks.seam import default_task
 
     task = task or default_task()
@@ -64,9 +68,11 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
     objects = eval_objects(eval_cfg, task)
     if not episodes:
         raise ValueError("blind replay: no demos to replay")
-    env = PutInDrawerEnv(source_cfg, placement_range=float(eval_cfg.get("placement_range", 1.0)),
-                         render=False)
-    camera_hz = float(source_cfg.camera_hz)
+    env = make_eval_env(task, source_cfg, eval_cfg)
+    if hasattr(env, "render"):  # no policy looks: skip the cameras where the env can
+        env.render = False
+    camera_hz = float(env.camera_hz)
+    ratio = int(getattr(env, "ratio", 0) or round(len(episodes[0].leader) / max(1, _frames(episodes[0]))))
     max_steps = int(round(float(eval_cfg.max_seconds) * camera_hz))
     stall = eval_cfg.get("stall_seconds")
     stall_steps = int(round(float(stall) * camera_hz)) if stall else None
@@ -74,17 +80,18 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
                "baseline": "blind replay of the training demos",
                "placement_seed": eval_cfg.get("placement_seed"), "objects": []}
     t0 = time.perf_counter()
-    plan = evaluation_set(source_cfg, eval_cfg, seed, objects)
+    plan = evaluation_set(source_cfg, eval_cfg, seed, objects, task=task)
     try:
         for name in objects:
             obj = task.objects[name]
             entry = {"object": name, "trained": obj.trained, "label": obj.label, "trials": []}
             for spec in (t for t in plan if t.object_name == name):
                 demo = demo_for_trial(episodes, name, spec.trial)
-                policy = ReplayPolicy(demo, env.ratio)
+                policy = ReplayPolicy(demo, ratio)
                 # A demo replayed to its end needs no stall limit shorter than the demo itself.
                 outcome = run_trial(env, policy, None, name, spec.seed, max_steps,
-                                    None if stall_steps is None else max(stall_steps, len(policy.actions)))
+                                    None if stall_steps is None else max(stall_steps, len(policy.actions)),
+                                    stage_order=task.stages)
                 entry["trials"].append({**trial_record(outcome, {"trial": spec.trial, "placement": spec.placement}),
                                         "replayed": policy.name,
                                         "replayed_object": str(demo.meta.get("object"))})
@@ -95,6 +102,6 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
     results["timing"] = {"wall_seconds": round(wall, 2)}
     write_results(results, Path(out_dir) / "results.json")
     n = sum(len(o["trials"]) for o in results["objects"])
-    full = sum(t["stages"]["close"] for o in results["objects"] for t in o["trials"])
+    full = sum(t["stages"][task.stages[-1]] for o in results["objects"] for t in o["trials"])
     log.info("Blind replay: %d/%d trials complete the task (%.1f s)", full, n, wall)
     return results

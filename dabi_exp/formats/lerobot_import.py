@@ -27,7 +27,7 @@ import yaml
 
 from dabi_exp.formats import lerobot_layout as L
 from dabi_exp.formats.ros2 import ConvertError
-from dabi_exp.tasks.put_in_drawer.objects import OBJECTS
+from dabi_exp.tasks.seam import known_trained
 from dabi_exp.formats.recording import (
     JOINTS,
     ROBOT_COLUMNS,
@@ -176,9 +176,11 @@ def import_lerobot(cfg, dest: Path) -> list[str]:
         if not isinstance(meta["object"], str):
             raise ConvertError(f"{root}: episode {ep['episode_index']} has no object name: set input.object=NAME")
         if meta["trained"] is None:
-            if meta["object"] not in OBJECTS:
-                raise ConvertError(f"{root}: object {meta['object']!r} is not one of the paper's: set input.trained")
-            meta["trained"] = OBJECTS[meta["object"]].trained
+            task_name = str(cfg.get("task") or "put_in_drawer")
+            meta["trained"] = known_trained(task_name, meta["object"])
+            if meta["trained"] is None:
+                raise ConvertError(f"{root}: object {meta['object']!r} is not one of task {task_name!r}'s: "
+                                   "set input.trained")
         native = None
         if tab["robot_t"] is not None and len(tab["cam_t"]) == len(video_keys):
             native = {"robot": tab["robot_t"][sel], **{k: v[sel] for k, v in tab["cam_t"].items()}}

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from dabi_exp.tasks.put_in_drawer.objects import OBJECTS
+from dabi_exp.tasks.seam import known_trained
 from dabi_exp.formats.recording import N_JOINTS, ROBOT_COLUMNS
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -160,10 +160,10 @@ def episode_meta(bag: Path, opts: Ros2Options) -> dict:
         raise ConvertError(f"bag {bag}: no object name: set input.object=NAME or write it in a sidecar "
                            f"{bag.with_suffix('').name}.yaml beside the bag (object: NAME)")
     if meta.get("trained") is None:
-        if meta["object"] not in OBJECTS:
-            raise ConvertError(f"bag {bag}: object {meta['object']!r} is not one of the paper's, so "
+        meta["trained"] = known_trained(opts.task, meta["object"])
+        if meta["trained"] is None:
+            raise ConvertError(f"bag {bag}: object {meta['object']!r} is not one of task {opts.task!r}'s, so "
                                f"whether it was trained is unknown: set input.trained or 'trained' in {where}")
-        meta["trained"] = OBJECTS[meta["object"]].trained
     if not isinstance(meta["trained"], bool):
         raise ConvertError(f"bag {bag}: 'trained' must be true or false, got {meta['trained']!r} ({where})")
     meta["source"] = "real"

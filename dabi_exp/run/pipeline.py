@@ -159,7 +159,7 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"),
                                       parallel_jobs if parallel_jobs is not None else launcher_jobs()))
     write_resolved_config(cfg, run_dir)
-    root = prepare_recordings(cfg.source, cfg.cache_dir)
+    root = prepare_recordings(cfg.source, cfg.cache_dir, task=parsed.task)
     try:
         episodes = load_dataset(root, progress=True)
     except RecordingError as e:

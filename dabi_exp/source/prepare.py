@@ -1,4 +1,5 @@
-"""Get the recordings a run trains on: validate real ones, or generate (once) and cache sim ones.
+"""Get the recordings a run trains on: validate real ones, or generate (once, with the task's
+simulator) and cache sim ones.
 
 All jobs of a sweep must train on the same demonstrations (a controlled ablation), so generated
 recordings are keyed by a hash of the source config and shared through the cache directory; a
@@ -34,12 +35,20 @@ def source_kind(source_cfg: DictConfig) -> str:
     return kind
 
 
-def source_hash(source_cfg: DictConfig) -> str:
+# Put-in-Drawer's recorder: demos it records keep the hash they had before tasks brought their own
+DEFAULT_RECORDER = "dabi_exp.source.sim.recorder.record_sim_dataset"
+
+
+def source_hash(source_cfg: DictConfig, recorder: str | None = None) -> str:
     """Hash of everything that shapes generated demos: the source config (minus where it is
-    written) and the package version (a new simulator version may record different data)."""
+    written), the package version (a new simulator version may record different data) and the
+    task's recorder when it is not Put-in-Drawer's (two tasks' demos never share a cache entry)."""
     content = OmegaConf.to_container(source_cfg, resolve=True)
     content.pop("root", None)
-    blob = json.dumps({"source": content, "version": dabi_exp.__version__}, sort_keys=True)
+    keyed = {"source": content, "version": dabi_exp.__version__}
+    if recorder not in (None, DEFAULT_RECORDER):
+        keyed["recorder"] = recorder
+    blob = json.dumps(keyed, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -50,8 +59,10 @@ def _complete(root: Path, key: str) -> bool:
         return False
 
 
-def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: bool = True) -> Path:
-    """Return the dataset directory for ``source_cfg``, generating sim demos if needed."""
+def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: bool = True,
+                       task=None) -> Path:
+    """Return the dataset directory for ``source_cfg``, generating sim demos if needed with the
+    task's simulator (``task.sim.recorder``; default task: Put-in-Drawer)."""
     kind = source_kind(source_cfg)
     if kind == "real":
         if source_cfg.get("root") in (None, "", "???"):
@@ -61,7 +72,11 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
             raise RecordingError(f"{root}: source.root does not exist or is not a directory")
         return root
 
-    key = source_hash(source_cfg)
+    if task is None:
+        from dabi_exp.tasks.seam import default_task
+
+        task = default_task()
+    key = source_hash(source_cfg, (task.sim or {}).get("recorder"))
     root = Path(str(source_cfg.root)).expanduser() if source_cfg.get("root") else \
         Path(cache_dir).expanduser() / "recordings" / f"sim-{key}"
     if _complete(root, key) and manifest_problem(root) is None:
@@ -80,10 +95,8 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
             raise RecordingError(
                 f"{root}: source.root already holds other data (not recordings of this source "
                 f"config, hash {key}); choose an empty directory or remove it")
-        from dabi_exp.source.sim.recorder import record_sim_dataset  # pybullet only when needed
-
         with atomic_directory(root) as tmp:  # root, if it exists, is empty (checked above)
-            record_sim_dataset(source_cfg, tmp, progress=progress)
+            task.record_demos(source_cfg, tmp, progress=progress)  # the simulator imported only now
             info_path = tmp / "dataset.yaml"
             info = load_dataset_info(tmp)
             info["source_hash"] = key

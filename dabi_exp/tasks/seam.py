@@ -10,6 +10,10 @@ their own config dir (the YAML, found through ``hydra.searchpath``)::
     objects: {red_cube: {trained: true}, blue_cube: {trained: false, label: Blue cube}}
     paper_table: null                        # or a dotted path to {method: {object: {stage: %}}}
     env: {_target_: my_pkg.envs.StackEnv}    # a TaskEnv subclass, built as cls(source_cfg=..., **rest)
+    sim:                                     # null: no simulator records demos (source=real only)
+      recorder: my_pkg.sim.record_demos      # (source_cfg, out_dir, progress) -> writes a recording
+      placements: my_pkg.sim.placement       # null, or (source_cfg, seed, scale) -> dict for results
+      footprint: null                        # or (source_cfg, object) -> {"cameras": ...} (record, probe)
 
 The results of every run name their task, stages and objects (``results.json``), so the reports
 need nothing but the results files.
@@ -69,6 +73,20 @@ class TaskObject:
     label: str  # as printed in tables
 
 
+SIM_HOOKS = ("recorder", "placements", "footprint")
+
+
+def import_dotted(path: str, key: str) -> Any:
+    """The object a dotted path (``pkg.module.name``) names; ValueError naming ``key`` otherwise."""
+    import importlib
+
+    module, _, attr = str(path).rpartition(".")
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError, ValueError) as e:
+        raise ValueError(f"{key}={path!r}: cannot import it ({e})") from None
+
+
 @dataclass(frozen=True)
 class Task:
     name: str
@@ -77,6 +95,8 @@ class Task:
     paper_table: str | None = None
     title: str = ""  # as printed above tables; default: the name
     env: Mapping | None = field(default=None, compare=False)  # the env's config (_target_ + kwargs)
+    # the task's simulator, dotted paths by hook (SIM_HOOKS); None: no simulator records its demos
+    sim: Mapping | None = field(default=None, compare=False)
 
     @property
     def object_names(self) -> list[str]:
@@ -128,7 +148,18 @@ class Task:
         if env is not None and not (isinstance(env, Mapping) and isinstance(env.get("_target_"), str)):
             raise ValueError(f"{key}.env must be null (nothing to roll out) or hold a _target_ "
                              f"(a dabi_exp.tasks.seam.TaskEnv subclass), got {env!r}")
-        return cls(name, tuple(stages), objs, paper, title, env)
+        sim = cfg.get("sim")
+        if sim is not None:
+            if not isinstance(sim, Mapping) or not isinstance(sim.get("recorder"), str):
+                raise ValueError(f"{key}.sim must be null (no simulator) or a mapping with recorder: a dotted "
+                                 f"path to the function that records demos, got {sim!r}")
+            unknown = sorted(set(sim) - set(SIM_HOOKS))
+            if unknown:
+                raise ValueError(f"{key}.sim: unknown key(s) {unknown}; the hooks are {list(SIM_HOOKS)}")
+            for hook in SIM_HOOKS:
+                if sim.get(hook) is not None and not isinstance(sim[hook], str):
+                    raise ValueError(f"{key}.sim.{hook} must be null or a dotted path, got {sim[hook]!r}")
+        return cls(name, tuple(stages), objs, paper, title, env, dict(sim) if sim is not None else None)
 
     def check_objects(self, names: Iterable[str], where: str) -> list[str]:
         """Return ``names`` as a list, or raise naming ``where`` and the objects the task lacks."""
@@ -155,6 +186,35 @@ class Task:
         self.env_class()
         return instantiate_checked(self.env, TaskEnv, "task.env", source_cfg=source_cfg)
 
+    def sim_hook(self, hook: str):
+        """The callable ``task.sim.<hook>`` names, or None when the task has no such hook."""
+        path = (self.sim or {}).get(hook)
+        if path is None:
+            return None
+        fn = import_dotted(path, f"task.sim.{hook}")
+        if not callable(fn):
+            raise ValueError(f"task.sim.{hook}={path!r} is a {type(fn).__name__}, not a function")
+        return fn
+
+    def record_demos(self, source_cfg, out_dir: Path, progress: bool = True) -> None:
+        """Record the demos of ``source_cfg`` (``source.kind=sim``) into ``out_dir`` with the task's
+        simulator; ValueError when the task has none."""
+        recorder = self.sim_hook("recorder")
+        if recorder is None:
+            raise ValueError(f"source.kind=sim: task {self.name!r} has no simulator (task.sim is null) to "
+                             "record demos with; use source=real with recordings of it")
+        recorder(source_cfg, out_dir, progress=progress)
+
+    def placement(self, source_cfg, seed: int, scale: float) -> dict | None:
+        """What results.json records of where trial ``seed`` puts things (None: nothing)."""
+        fn = self.sim_hook("placements")
+        return None if fn is None else fn(source_cfg, seed, scale)
+
+    def footprint(self, source_cfg, object_name: str) -> dict | None:
+        """How large the object appears to each camera (record, probe); None: the task has no such hook."""
+        fn = self.sim_hook("footprint")
+        return None if fn is None else fn(source_cfg, object_name)
+
     def results_fields(self) -> dict:
         """What every results.json of this task records about it (the reports read these)."""
         return {"task": self.name, "task_title": self.title, "stages": list(self.stages),
@@ -165,13 +225,7 @@ def load_paper_table(path: str | None) -> dict | None:
     """``{method: {object: {stage|total: percent}}}`` from a dotted path (``pkg.module.NAME``)."""
     if not path:
         return None
-    import importlib
-
-    module, _, attr = path.rpartition(".")
-    try:
-        table = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError, ValueError) as e:
-        raise ValueError(f"paper_table={path!r}: cannot import it ({e})") from None
+    table = import_dotted(path, "paper_table")
     if not isinstance(table, Mapping):
         raise ValueError(f"paper_table={path!r} is a {type(table).__name__}, not a mapping")
     return table
@@ -187,6 +241,18 @@ def load_task(name: str = "put_in_drawer") -> Task:
     if not path.is_file():
         raise ValueError(f"task={name}: no packaged task (looked for {path})")
     return Task.from_cfg(OmegaConf.load(path), key=f"task ({path})")
+
+
+def known_trained(task_name: str, object_name: str) -> bool | None:
+    """Whether ``object_name`` is one of the packaged task ``task_name``'s trained objects (None
+    when that task is not packaged or does not list the object): the default of ``trained`` when a
+    converted recording does not say."""
+    try:
+        task = load_task(task_name)
+    except ValueError:
+        return None
+    obj = task.objects.get(object_name)
+    return None if obj is None else obj.trained
 
 
 def default_task() -> Task:
@@ -227,3 +293,15 @@ def check_env_source(task: Task, source_cfg) -> None:
             f"task {task.name!r}: its env {cls.__qualname__} is built from a source of kind "
             f"{' or '.join(kinds)}, but the rollouts would get source.kind={kind}: set "
             f"eval.env_source (e.g. eval.env_source=sim, or a path to a source YAML) or eval.enabled=false")
+
+
+def describe_footprint(fp: dict) -> str:
+    """The text of a ``task.sim.footprint`` result: ``{"object", "image": [h, w],
+    "placement_range_m", "cameras": {camera: {"object_px", "placement_shift_px", "in_view"}}}``."""
+    lines = [(f"pixel footprint of {fp['object']} at {fp['image'][0]}x{fp['image'][1]} "
+             f"(placements +-{fp['placement_range_m'] * 100:g} cm):")]
+    for cam, v in fp["cameras"].items():
+        size = "out of view" if v["object_px"] is None else f"{v['object_px']:.1f} px wide"
+        shift = "" if v["placement_shift_px"] is None else f", placement moves it up to {v['placement_shift_px']:.1f} px"
+        lines.append(f"  {cam}: {size}{shift} (in view at {v['in_view']} placements)")
+    return "\n".join(lines)

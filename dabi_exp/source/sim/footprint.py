@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 
+from dabi_exp.tasks.seam import describe_footprint  # noqa: F401 - the text of the format returned here
+
 from .config import as_cfg, check_source_cfg
 from .operator import ik_down
 from .placement import nominal
@@ -72,13 +74,3 @@ def pixel_footprint(source_cfg, object_name: str | None = None) -> dict:
     finally:
         scene.close()
     return out
-
-
-def describe_footprint(fp: dict) -> str:
-    lines = [(f"pixel footprint of {fp['object']} at {fp['image'][0]}x{fp['image'][1]} "
-             f"(placements +-{fp['placement_range_m'] * 100:g} cm):")]
-    for cam, v in fp["cameras"].items():
-        size = "out of view" if v["object_px"] is None else f"{v['object_px']:.1f} px wide"
-        shift = "" if v["placement_shift_px"] is None else f", placement moves it up to {v['placement_shift_px']:.1f} px"
-        lines.append(f"  {cam}: {size}{shift} (in view at {v['in_view']} placements)")
-    return "\n".join(lines)

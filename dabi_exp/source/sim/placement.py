@@ -87,3 +87,14 @@ def in_demo_range(scene_cfg, placement: Placement, tol: float = 1e-9) -> bool:
     d_cab = np.abs(np.subtract(placement.cabinet_xy, base.cabinet_xy))
     return bool(np.all(d_obj <= j + tol) and np.all(d_cab <= cj + tol)
                 and abs(placement.object_yaw) <= float(scene_cfg.yaw_jitter) + tol)
+
+
+def trial_placement(source_cfg, seed: int, range_scale: float = 1.0) -> dict | None:
+    """Put-in-Drawer's ``task.sim.placements`` hook: what results.json records of trial ``seed``'s
+    placement (drawn without a simulator, so lock-step evaluators and tests see what the env
+    will), and whether it lies inside the demos' ranges; None for a source without the sim's scene."""
+    scene = source_cfg.get("scene") if hasattr(source_cfg, "get") else None
+    if scene is None or "object_jitter" not in scene:
+        return None
+    placement = draw_placement(scene, seed, range_scale)
+    return {**placement.as_meta(), "in_demo_range": in_demo_range(scene, placement)}
