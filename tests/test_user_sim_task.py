@@ -175,3 +175,16 @@ def test_a_hook_that_does_not_import_is_named(tmp_path):
                           "sim": {"recorder": "no_such_module.record"}})
     with pytest.raises(ValueError, match=r"task\.sim\.recorder='no_such_module\.record': cannot import it"):
         task.record_demos({}, tmp_path)
+
+
+def test_a_task_config_from_before_the_hooks_gets_the_packaged_simulator():
+    """An older run's config_resolved.yaml holds Put-in-Drawer without `sim:`; re-evaluating or
+    probing it still finds the sim's hooks. An explicit `sim: null` means no simulator."""
+    from dabi_exp.tasks import Task, load_task
+
+    old = {"name": "put_in_drawer", "stages": ["open", "pick", "move", "place", "close"],
+           "objects": {"foam_ball": {"trained": True}},
+           "env": {"_target_": "dabi_exp.source.sim.env.PutInDrawerEnv"}}
+    assert Task.from_cfg(old).sim == load_task("put_in_drawer").sim is not None
+    assert Task.from_cfg({**old, "sim": None}).sim is None
+    assert Task.from_cfg({**old, "name": "mine"}).sim is None

@@ -148,7 +148,9 @@ class Task:
         if env is not None and not (isinstance(env, Mapping) and isinstance(env.get("_target_"), str)):
             raise ValueError(f"{key}.env must be null (nothing to roll out) or hold a _target_ "
                              f"(a dabi_exp.tasks.seam.TaskEnv subclass), got {env!r}")
-        sim = cfg.get("sim")
+        # a config without the key predates the hooks (an older run's config_resolved.yaml): a
+        # packaged task of that name lends its simulator; `sim: null` says there is none
+        sim = cfg["sim"] if "sim" in cfg else _packaged_sim(name)
         if sim is not None:
             if not isinstance(sim, Mapping) or not isinstance(sim.get("recorder"), str):
                 raise ValueError(f"{key}.sim must be null (no simulator) or a mapping with recorder: a dotted "
@@ -229,6 +231,18 @@ def load_paper_table(path: str | None) -> dict | None:
     if not isinstance(table, Mapping):
         raise ValueError(f"paper_table={path!r} is a {type(table).__name__}, not a mapping")
     return table
+
+
+def _packaged_sim(name: str) -> Mapping | None:
+    from omegaconf import OmegaConf
+
+    from dabi_exp.util.config_dir import CONF_DIR
+
+    path = CONF_DIR / "task" / f"{name}.yaml"
+    if not path.is_file():
+        return None
+    sim = OmegaConf.load(path).get("sim")
+    return OmegaConf.to_container(sim, resolve=True) if sim is not None else None
 
 
 def load_task(name: str = "put_in_drawer") -> Task:
