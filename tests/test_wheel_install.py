@@ -2,6 +2,7 @@
 empty directory, as `python -m dabi_exp.<app>` and as the `dabi-*` console scripts."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,8 +15,14 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("wheel")
+    src = tmp / "src"  # a clean copy: no build/ or egg-info of earlier builds can leak into the wheel
+    skip = shutil.ignore_patterns("__pycache__", "*.egg-info", "build", ".pytest_cache")
+    for name in ("dabi_exp", "conf"):
+        shutil.copytree(REPO / name, src / name, ignore=skip)
+    for name in ("pyproject.toml", "setup.py", "README.md"):
+        shutil.copy2(REPO / name, src / name)
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                            "-w", str(tmp / "dist"), str(REPO)], capture_output=True, text=True, timeout=600)
+                            "-w", str(tmp / "dist"), str(src)], capture_output=True, text=True, timeout=600)
     if build.returncode != 0:
         pytest.fail(build.stderr[-3000:])
     wheel = next((tmp / "dist").glob("dabi_exp-*.whl"))
