@@ -98,6 +98,33 @@ def test_state_left_out_or_dropped_makes_the_state_irrelevant():
     assert not torch.equal(drop.predict_actions(b["images"], b["state"]), drop.predict_actions(b["images"], other))
 
 
+def test_state_channels_leave_out_whole_quantities():
+    b = batch()
+    no_torque = BiActLightningModule(tiny(state_channels=["angle", "velocity"]), CAMS, (32, 48),
+                                     stats=STATS).eval()
+    torque_moved = b["state"].clone()
+    torque_moved[:, 10:15] += 5.0  # [angle x5, velocity x5, torque x5]: only the torques differ
+    assert torch.equal(no_torque.predict_actions(b["images"], b["state"]),
+                       no_torque.predict_actions(b["images"], torque_moved))
+    angle_moved = b["state"].clone()
+    angle_moved[:, 0:5] += 5.0
+    assert not torch.equal(no_torque.predict_actions(b["images"], b["state"]),
+                           no_torque.predict_actions(b["images"], angle_moved))
+    # the style encoder reads the same masked state: its posterior ignores the torques too
+    no_torque.train()
+    mu_a, _ = no_torque.model.encode_style(b["state"] * no_torque.model.state_mask, b["actions"], b["is_pad"])
+    _, mu_b, _ = no_torque.model(b["images"], torque_moved, b["actions"], b["is_pad"])
+    torch.testing.assert_close(mu_a, mu_b)
+    # the default keeps every channel with no mask at all
+    assert BiActLightningModule(tiny(), CAMS, (32, 48), stats=STATS).model.state_mask is None
+
+
+@pytest.mark.parametrize("bad", [[], ["angle", "angle"], ["position"], "torque"])
+def test_state_channels_are_checked(bad):
+    with pytest.raises(ValueError, match="model.state_channels"):
+        BiActConfig.from_cfg(tiny(state_channels=bad))
+
+
 def test_cvae_off_has_no_kl_and_ignores_the_actions():
     module = BiActLightningModule(tiny(use_cvae=False), CAMS, (32, 48), stats=STATS).train()
     b = batch()

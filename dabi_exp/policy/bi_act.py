@@ -15,7 +15,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .config import BiActConfig
+from .config import STATE_QUANTITIES, BiActConfig
 from .position_encoding import sine_position_embedding_2d, sine_position_table_1d
 from .resnet import ResNet18
 from .small_cnn import SmallCNN
@@ -77,6 +77,12 @@ class BiActModel(nn.Module):
             self.keypoint_pos = nn.Embedding(n_cameras * cfg.keypoints, d)
         if not cfg.state_input or cfg.state_dropout > 0:
             self.no_state = nn.Parameter(torch.zeros(d))  # the state token when dropped
+        if list(cfg.state_channels) != list(STATE_QUANTITIES):
+            per = cfg.state_dim // len(STATE_QUANTITIES)  # joints per quantity block
+            keep = torch.tensor([q in cfg.state_channels for q in STATE_QUANTITIES]).repeat_interleave(per)
+            self.register_buffer("state_mask", keep.float(), persistent=False)
+        else:
+            self.state_mask = None  # all channels given: no multiply, the original network bit for bit
         self.aux_head = nn.Sequential(nn.Linear(d, d), nn.ReLU(), nn.Linear(d, aux_dim)) if aux_dim else None
         self.register_buffer("image_mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("image_std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
@@ -161,6 +167,8 @@ class BiActModel(nn.Module):
         actions or with ``use_cvae`` off. ``return_aux`` appends the auxiliary head's output
         [B, aux_dim] (training only; needs a model built with ``aux_dim``)."""
         b = state.shape[0]
+        if self.state_mask is not None:  # model.state_channels: the left-out quantities read as their mean
+            state = state * self.state_mask.to(state.dtype)
         if actions is not None and self.cfg.use_cvae:
             mu, logvar = self.encode_style(state, actions, is_pad)
             z = mu + torch.randn_like(mu) * (0.5 * logvar).exp() if self.training else mu

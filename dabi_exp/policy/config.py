@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import Any
 
 BACKBONES = ("resnet18", "small_cnn")
+from dabi_exp.formats.recording import QUANTITIES as STATE_QUANTITIES  # angle, velocity, torque
+
 IMAGE_TOKENS = ("grid", "keypoints")
 
 
@@ -57,6 +59,12 @@ class BiActConfig:
     # Both break the copycat shortcut of steering by one's own state instead of the images.
     state_dropout: float = 0.0
     state_input: bool = True
+    # Which follower quantities the policy is given (each for all joints): the others are zeroed
+    # after normalisation, i.e. held at their training mean, in the state token and the CVAE's
+    # style encoder alike. The action target keeps all 15. Used to ask what a channel is worth
+    # (e.g. without torque) or to keep what control needs while dropping what names the demo
+    # (the arm angles). The default, all three, is the original Bi-ACT.
+    state_channels: list[str] = field(default_factory=lambda: list(STATE_QUANTITIES))
     # The CVAE style encoder and its KL term; false trains a plain deterministic transformer (z = 0).
     use_cvae: bool = True
     # Training-only auxiliary head predicting these per-episode labels (meta.yaml keys holding a
@@ -134,6 +142,14 @@ class BiActConfig:
              "image_shift", "must be an integer >= 0 (pixels)")
         need(_is_num(self.state_dropout) and 0 <= self.state_dropout <= 1, "state_dropout", "must be in [0, 1]")
         need(isinstance(self.state_input, bool), "state_input", "must be true or false")
+        need(isinstance(self.state_channels, (list, tuple)) and len(self.state_channels) >= 1
+             and all(c in STATE_QUANTITIES for c in self.state_channels)
+             and len(set(self.state_channels)) == len(self.state_channels),
+             "state_channels", f"must be a non-empty list of distinct names from {list(STATE_QUANTITIES)}")
+        self.state_channels = list(self.state_channels)
+        need(self.state_dim % len(STATE_QUANTITIES) == 0 or self.state_channels == list(STATE_QUANTITIES),
+             "state_channels", f"needs model.state_dim={self.state_dim} to be {len(STATE_QUANTITIES)} "
+             "blocks (angle, velocity, torque per joint) to pick channels")
         need(isinstance(self.use_cvae, bool), "use_cvae", "must be true or false")
         need(_is_num(self.aux_weight) and self.aux_weight >= 0, "aux_weight", "must be >= 0")
         need(isinstance(self.aux_targets, (list, tuple)) and all(isinstance(k, str) and k for k in self.aux_targets),
