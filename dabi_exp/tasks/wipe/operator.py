@@ -1,0 +1,153 @@
+"""Scripted wipe operator: a PD "hand" on the leader that wipes the patch it sees, pressing with
+the force it feels.
+
+The plan is a list of tool-point segments (the tool pointing down): over the patch's first lane,
+down to just above the table, then strokes back and forth along x, lane by lane across the patch
+(its bounding box plus a margin), then up and home. While the eraser is meant to be on the table
+the hand does not follow a planned height: it presses deeper or softer by how far the force it
+feels through the leader is from the pressure it aims for (an integral controller on the
+leader's reaction-torque estimate mapped to a vertical force through the leader's Jacobian), so
+the demos carry the reaction torques of a real contact, not a scripted follower force.
+
+Per-demo variation (from the seed): the pressure aimed for, the stroke speed, how much the lanes
+overlap, which side it starts from, segment timing and hand tremor.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dabi_exp.source.sim import kinematics as K
+from dabi_exp.source.sim.operator import ik_down, min_jerk
+
+from .scene import ERASER_HALF, ERASER_REACH
+
+
+def tool_jacobian(q4: np.ndarray) -> np.ndarray:
+    """d(tool xyz)/d(arm angles), 3 x 4: each revolute joint's axis crossed with the lever from
+    it to the tool point (joint1 turns about z, joints 2-4 about their frame's y)."""
+    frames = K.link_frames(q4)
+    tool = frames[-1][0]
+    out = np.empty((3, 4))
+    for j in range(4):
+        pos, rot = frames[j]
+        axis = np.array([0.0, 0.0, 1.0]) if j == 0 else rot[:, 1]
+        out[:, j] = np.cross(axis, tool - pos)
+    return out
+
+
+def felt_down_force(theta_l: np.ndarray, tau_l: np.ndarray) -> float:
+    """N the leader is held back with, downward at the tool: the operator pushes the leader down
+    (its recorded torque is the torque it applies to the hand, -J^T F_hand) and, through the
+    force channel, feels the follower's contact."""
+    jac = tool_jacobian(np.asarray(theta_l[:4], dtype=float))
+    # least squares of tau = J^T f (4 torques, 3 force components): f = (J J^T)^-1 J tau
+    f_hand = np.linalg.solve(jac @ jac.T, jac @ -np.asarray(tau_l[:4], dtype=float))
+    return float(-f_hand[2])
+
+
+def _pair(cfg, key: str) -> tuple[float, float]:
+    lo, hi = (float(v) for v in cfg[key])
+    if not 0 <= lo <= hi:
+        raise ValueError(f"source.operator.{key} must be [low, high] with 0 <= low <= high, got {[lo, hi]}")
+    return lo, hi
+
+
+class WipeOperator:
+    """``hand(t, θ_l, ω_l, τ_l)`` -> torque on the leader; ``duration`` s in all."""
+
+    def __init__(self, op_cfg, patch_xy, patch_yaw: float, patch_size, rng: np.random.Generator,
+                 hand_inertia: np.ndarray, dt: float, start_xyz, grip: float):
+        self.cfg, self.rng, self.dt = op_cfg, rng, dt
+        f_lo, f_hi = _pair(op_cfg, "force_range")
+        v_lo, v_hi = _pair(op_cfg, "stroke_speed")
+        o_lo, o_hi = _pair(op_cfg, "lane_overlap")
+        if v_lo <= 0 or o_hi >= 1:
+            raise ValueError("source.operator.stroke_speed must be positive and lane_overlap below 1")
+        self.force_target = float(rng.uniform(f_lo, f_hi))
+        speed = float(rng.uniform(v_lo, v_hi))
+        overlap = float(rng.uniform(o_lo, o_hi))
+        flip = bool(rng.random() < 0.5)
+        scale, jit = float(op_cfg.time_scale), float(op_cfg.time_jitter)
+        dur = lambda d: d * scale * (1 + rng.uniform(-jit, jit))
+        self.info = {"operator_force_n": round(self.force_target, 4), "operator_stroke_speed": round(speed, 4),
+                     "operator_lane_overlap": round(overlap, 4)}
+        # the patch's world bounding box, the strokes' extent
+        hx, hy = 0.5 * float(patch_size[0]), 0.5 * float(patch_size[1])
+        c, s = abs(math.cos(patch_yaw)), abs(math.sin(patch_yaw))
+        ex, ey = c * hx + s * hy, s * hx + c * hy
+        margin = float(op_cfg.margin)
+        x0, x1 = patch_xy[0] - ex - margin + ERASER_HALF[2], patch_xy[0] + ex + margin - ERASER_HALF[2]
+        lane_w = 2 * ERASER_HALF[1] * (1 - overlap)
+        n_lanes = max(1, int(math.ceil((2 * ey + 2 * ERASER_HALF[1] * 0.2) / lane_w)))
+        span = (n_lanes - 1) * lane_w
+        ys = patch_xy[1] + (np.arange(n_lanes) * lane_w - span / 2)
+        if flip:
+            ys = ys[::-1]
+        noise = rng.normal(0, float(op_cfg.waypoint_noise), size=(n_lanes + 2, 2))
+        self.surface_z = ERASER_REACH  # tool height with the eraser's face on the table
+        hover = self.surface_z + float(op_cfg.hover)
+        safe = float(op_cfg.safe_z)
+        # (end xyz, duration s, pressing?)
+        segs: list[tuple[np.ndarray, float, bool]] = []
+        xs = (x0, x1)
+        start = np.array([xs[0] + noise[0, 0], ys[0] + noise[0, 1], safe])
+        segs.append((start, dur(1.2), False))
+        segs.append((np.array([start[0], start[1], hover]), dur(0.6), False))
+        segs.append((np.array([start[0], start[1], hover]), dur(0.8), True))  # press onto the table
+        for i, y in enumerate(ys):
+            a, b = xs[i % 2], xs[(i + 1) % 2]
+            segs.append((np.array([b, y, hover]), abs(b - a) / speed, True))
+            if i + 1 < n_lanes:
+                segs.append((np.array([b, ys[i + 1], hover]), max(0.25, 1.5 * lane_w / speed), True))
+        last = segs[-1][0]
+        segs.append((np.array([last[0], last[1], safe]), dur(0.6), False))
+        segs.append((np.asarray(start_xyz, dtype=float), dur(1.0), False))
+        self.segments = segs
+        self.settle = float(op_cfg.settle)
+        self.duration = self.settle + sum(d for _, d, _ in segs)
+        om = np.asarray(op_cfg.hand_omega, dtype=float)
+        self.kp = hand_inertia * om**2
+        self.kd = hand_inertia * 2 * float(op_cfg.hand_zeta) * om
+        self.tremor_std = np.asarray(op_cfg.force_noise, dtype=float)
+        self.tremor = np.zeros(5)
+        self.tremor_a = float(op_cfg.tremor_cutoff) * dt
+        self.gain = float(op_cfg.force_gain)
+        self.grip = float(grip)
+        self.depth = -float(op_cfg.hover)  # m the hand aims below the surface (negative: above)
+        self.hover = float(op_cfg.hover)
+        self.p0 = np.asarray(start_xyz, dtype=float)
+        self.seg, self.seg_t0 = -1, self.settle
+        self.theta_prev = np.append(ik_down(self.p0), self.grip)
+        self.felt = 0.0
+
+    def _where(self, t: float) -> tuple[np.ndarray, bool]:
+        n = len(self.segments)
+        while self.seg < n and t >= self.seg_t0 + (self.segments[self.seg][1] if self.seg >= 0 else 0.0):
+            if self.seg >= 0:
+                self.p0 = self.segments[self.seg][0]
+                self.seg_t0 += self.segments[self.seg][1]
+            self.seg += 1
+        if self.seg < 0:
+            return self.p0, False
+        if self.seg >= n:
+            return self.p0, False
+        end, d, pressing = self.segments[self.seg]
+        s = min_jerk((t - self.seg_t0) / d)
+        return self.p0 + s * (end - self.p0), pressing
+
+    def hand(self, t: float, theta_l: np.ndarray, omega_l: np.ndarray, tau_l: np.ndarray) -> np.ndarray:
+        xyz, pressing = self._where(t)
+        if pressing:
+            self.felt = felt_down_force(theta_l, tau_l)
+            self.depth = float(np.clip(self.depth + self.gain * (self.force_target - self.felt) * self.dt,
+                                       -self.hover, 0.03))
+            xyz = np.array([xyz[0], xyz[1], self.surface_z - self.depth])
+        th = np.append(ik_down(xyz), self.grip)
+        om = (th - self.theta_prev) / self.dt
+        self.theta_prev = th
+        self.tremor += self.tremor_a * (self.rng.normal(0, 1, 5) * self.tremor_std * math.sqrt(2 / self.tremor_a)
+                                        - self.tremor)
+        return self.kp * (th - theta_l) + self.kd * (om - omega_l) + self.tremor
