@@ -39,8 +39,9 @@ operator:
   grip: -0.004  # finger travel while holding the eraser
   safe_z: 0.08  # m, tool height for moves over the table
   hover: 0.012  # m above the surface where the slow descent onto the patch starts
-  force_range: [1.5, 3.5]  # N, the pressure a demo aims for (drawn per demo, inside the band)
+  force_range: [2.0, 3.5]  # N, the pressure a demo aims for (drawn per demo, inside the band)
   force_gain: 0.004  # m/(N s), how fast the operator presses harder or softer on what it feels
+  approach_speed: 0.025  # m/s it moves down onto the table until it feels half that pressure
   stroke_speed: [0.05, 0.08]  # m/s along a stroke, drawn per demo
   lane_overlap: [0.15, 0.35]  # share of the eraser's width each lane overlaps the last, per demo
   margin: 0.012  # m the strokes run past the patch's edge

@@ -96,13 +96,16 @@ class WipeOperator:
         start = np.array([xs[0] + noise[0, 0], ys[0] + noise[0, 1], safe])
         segs.append((start, dur(1.2), False))
         segs.append((np.array([start[0], start[1], hover]), dur(0.6), False))
-        segs.append((np.array([start[0], start[1], hover]), dur(0.8), True))  # press onto the table
+        segs.append((np.array([start[0], start[1], hover]), dur(1.0), True))  # press onto the table
         for i, y in enumerate(ys):
             a, b = xs[i % 2], xs[(i + 1) % 2]
             segs.append((np.array([b, y, hover]), abs(b - a) / speed, True))
             if i + 1 < n_lanes:
                 segs.append((np.array([b, ys[i + 1], hover]), max(0.25, 1.5 * lane_w / speed), True))
         last = segs[-1][0]
+        # the follower lags the hand on a stroke towards the base (the eraser drags on the table):
+        # hold the last stroke's end, still pressing, before lifting off
+        segs.append((last, dur(0.4), True))
         segs.append((np.array([last[0], last[1], safe]), dur(0.6), False))
         segs.append((np.asarray(start_xyz, dtype=float), dur(1.0), False))
         self.segments = segs
@@ -115,6 +118,7 @@ class WipeOperator:
         self.tremor = np.zeros(5)
         self.tremor_a = float(op_cfg.tremor_cutoff) * dt
         self.gain = float(op_cfg.force_gain)
+        self.approach_speed = float(op_cfg.approach_speed)
         self.grip = float(grip)
         self.depth = -float(op_cfg.hover)  # m the hand aims below the surface (negative: above)
         self.hover = float(op_cfg.hover)
@@ -142,8 +146,10 @@ class WipeOperator:
         xyz, pressing = self._where(t)
         if pressing:
             self.felt = felt_down_force(theta_l, tau_l)
-            self.depth = float(np.clip(self.depth + self.gain * (self.force_target - self.felt) * self.dt,
-                                       -self.hover, 0.03))
+            rate = self.gain * (self.force_target - self.felt)
+            if self.felt < 0.5 * self.force_target:  # not yet pressing: move down onto the table first
+                rate = max(rate, self.approach_speed)
+            self.depth = float(np.clip(self.depth + rate * self.dt, -self.hover, 0.03))
             xyz = np.array([xyz[0], xyz[1], self.surface_z - self.depth])
         th = np.append(ik_down(xyz), self.grip)
         om = (th - self.theta_prev) / self.dt
