@@ -125,3 +125,13 @@ def test_reference_is_the_ensembled_action(ensemble):
     env = ScriptedEnv()
     run_trial(env, ConstantPolicy(0.25), TemporalEnsembler(3) if ensemble else None, "foam_ball", 0, max_steps=2)
     np.testing.assert_allclose(env.refs[0], np.full(15, 0.25))
+
+
+def test_a_negative_ensemble_m_favours_the_newest_chunks():
+    new, old = TemporalEnsembler(4, m=-0.5), TemporalEnsembler(4, m=0.5)
+    for ens in (new, old):
+        for step in range(4):
+            out = ens.update(np.full((4, 1), float(step), np.float32))
+    # every chunk is constant at the step it was made, so the mean says whom the weights favour
+    assert out[0] < 1.5 < new.update(np.full((4, 1), 4.0, np.float32))[0]
+    assert np.all(np.diff(new.weights(4)) > 0) and np.all(np.diff(old.weights(4)) < 0)

@@ -29,7 +29,8 @@ placement_seed: 0
 placement_range: 1.2
 # Time limit of one rollout in seconds of sim time.
 max_seconds: 30
-# Temporal ensembling of overlapping action chunks (weights exp(-m * i), oldest first).
+# Temporal ensembling of overlapping action chunks (weights exp(-m * i), oldest first; m in
+# [-1, 1], ACT's 0.01 weighs them almost alike, a negative m favours the newest chunks).
 temporal_ensemble: true
 ensemble_m: 0.01
 # Write an mp4 (overhead | gripper) of these trial indices for every object; [] for none.

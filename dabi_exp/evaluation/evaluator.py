@@ -50,8 +50,9 @@ def check_eval_cfg(eval_cfg: DictConfig, task: Task | None = None) -> None:
         raise ValueError(f"eval.trials must be >= 1, got {eval_cfg.trials}")
     if float(eval_cfg.max_seconds) <= 0:
         raise ValueError(f"eval.max_seconds must be positive, got {eval_cfg.max_seconds}")
-    if not 0 <= float(eval_cfg.ensemble_m):
-        raise ValueError(f"eval.ensemble_m must be >= 0, got {eval_cfg.ensemble_m}")
+    if not np.isfinite(float(eval_cfg.ensemble_m)) or abs(float(eval_cfg.ensemble_m)) > 1:
+        raise ValueError(f"eval.ensemble_m must be a number in [-1, 1] (weights exp(-m*i), oldest first), "
+                         f"got {eval_cfg.ensemble_m}")
     eval_envs(eval_cfg)
     check_placement_cfg(eval_cfg)
 

@@ -106,6 +106,8 @@ class TemporalEnsembler:
     Call ``update(chunk)`` once per step with the policy's new chunk [k, 15] (chunk[0] is for the
     current step). Returns the weighted mean of every prediction made for the current step -- one per
     chunk of the last k steps -- with weights exp(-m*i), i = 0 the OLDEST prediction, normalised.
+    ACT's m = 0.01 weighs them almost alike (the oldest a little more); a negative m favours the
+    newest predictions, made from the latest images (m = -0.05: the last ~20 chunks carry most).
     Memory is a ring buffer of the last k chunks.
     """
 
