@@ -1,0 +1,8 @@
+- checkpoint=outputs/sweeps/calibrate_see/dpo16_12k/downsample_s1_1/checkpoints/last.ckpt
+- threads=1
+- eval.trials=9
+- eval.stall_seconds=15
+- eval.max_seconds=30
+- eval.envs=8
+- eval.ensemble_m=-0.05
+- out_dir=outputs/evals/ensm005_dpo16_s1_1
