@@ -135,3 +135,16 @@ def test_a_negative_ensemble_m_favours_the_newest_chunks():
     # every chunk is constant at the step it was made, so the mean says whom the weights favour
     assert out[0] < 1.5 < new.update(np.full((4, 1), 4.0, np.float32))[0]
     assert np.all(np.diff(new.weights(4)) > 0) and np.all(np.diff(old.weights(4)) < 0)
+
+
+@pytest.mark.parametrize("m", [2.0, -1.5, float("nan")])
+def test_an_ensemble_m_out_of_range_is_named(m):
+    from omegaconf import OmegaConf
+
+    from dabi_exp.evaluation.evaluator import check_eval_cfg
+    from dabi_exp.util.config_dir import compose_config
+
+    eval_cfg = compose_config().eval
+    OmegaConf.update(eval_cfg, "ensemble_m", m)
+    with pytest.raises(ValueError, match=r"eval\.ensemble_m must be a number in \[-1, 1\]"):
+        check_eval_cfg(eval_cfg)
