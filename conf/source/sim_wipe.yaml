@@ -44,7 +44,7 @@ operator:
   approach_speed: 0.025  # m/s it moves down onto the table until it feels half that pressure
   stroke_speed: [0.05, 0.08]  # m/s along a stroke, drawn per demo
   lane_overlap: [0.15, 0.35]  # share of the eraser's width each lane overlaps the last, per demo
-  margin: 0.012  # m the strokes run past the patch's edge
+  margin: 0.008  # m the eraser's face runs past the patch's edge at either end of a stroke
   time_scale: 1.0
   time_jitter: 0.1
   waypoint_noise: 0.002

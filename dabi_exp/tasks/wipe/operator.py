@@ -25,6 +25,9 @@ from dabi_exp.source.sim.operator import ik_down, min_jerk
 from .scene import ERASER_HALF, ERASER_REACH
 
 
+LANE_SLACK = 0.006  # m of the patch's width the lanes cover beyond it (the follower wanders a little)
+
+
 def tool_jacobian(q4: np.ndarray) -> np.ndarray:
     """d(tool xyz)/d(arm angles), 3 x 4: each revolute joint's axis crossed with the lever from
     it to the tool point (joint1 turns about z, joints 2-4 about their frame's y)."""
@@ -74,34 +77,48 @@ class WipeOperator:
         dur = lambda d: d * scale * (1 + rng.uniform(-jit, jit))
         self.info = {"operator_force_n": round(self.force_target, 4), "operator_stroke_speed": round(speed, 4),
                      "operator_lane_overlap": round(overlap, 4)}
-        # the patch's world bounding box, the strokes' extent
+        # Strokes run along the patch's own x axis, lanes side by side along its y axis, so the
+        # path follows the patch's yaw (what the cameras must tell). The eraser cannot roll (the
+        # arm has no wrist roll): its face stays square to the arm's heading, so how wide a lane it
+        # wipes, and how far past its centre it reaches along a stroke, depend on that angle.
         hx, hy = 0.5 * float(patch_size[0]), 0.5 * float(patch_size[1])
-        c, s = abs(math.cos(patch_yaw)), abs(math.sin(patch_yaw))
-        ex, ey = c * hx + s * hy, s * hx + c * hy
+        if hy > hx:  # stroke along the long side: fewer, longer strokes
+            hx, hy, patch_yaw = hy, hx, patch_yaw + math.pi / 2
+        along = np.array([math.cos(patch_yaw), math.sin(patch_yaw)])
+        across = np.array([-along[1], along[0]])
+        heading = math.atan2(patch_xy[1], patch_xy[0] - K.JOINT1_ORIGIN[0])
+        face_y = np.array([-math.sin(heading), math.cos(heading)])  # the face's long side (tool y)
+        face_x = np.array([math.cos(heading), math.sin(heading)])  # its short side
+        reach = lambda d: ERASER_HALF[1] * abs(d @ face_y) + ERASER_HALF[2] * abs(d @ face_x)
         margin = float(op_cfg.margin)
-        x0, x1 = patch_xy[0] - ex - margin + ERASER_HALF[2], patch_xy[0] + ex + margin - ERASER_HALF[2]
-        lane_w = 2 * ERASER_HALF[1] * (1 - overlap)
-        n_lanes = max(1, int(math.ceil((2 * ey + 2 * ERASER_HALF[1] * 0.2) / lane_w)))
+        u_end = max(0.0, hx + margin - reach(along))
+        lane_w = 2 * reach(across) * (1 - overlap)
+        n_lanes = max(1, int(math.ceil((2 * hy + LANE_SLACK) / lane_w)))
         span = (n_lanes - 1) * lane_w
-        ys = patch_xy[1] + (np.arange(n_lanes) * lane_w - span / 2)
+        vs = np.arange(n_lanes) * lane_w - span / 2
         if flip:
-            ys = ys[::-1]
-        noise = rng.normal(0, float(op_cfg.waypoint_noise), size=(n_lanes + 2, 2))
+            vs = vs[::-1]
+        centre = np.asarray(patch_xy, dtype=float)
+        point = lambda u, v: centre + u * along + v * across
+        noise = rng.normal(0, float(op_cfg.waypoint_noise), size=2)
         self.surface_z = ERASER_REACH  # tool height with the eraser's face on the table
         hover = self.surface_z + float(op_cfg.hover)
         safe = float(op_cfg.safe_z)
         # (end xyz, duration s, pressing?)
         segs: list[tuple[np.ndarray, float, bool]] = []
-        xs = (x0, x1)
-        start = np.array([xs[0] + noise[0, 0], ys[0] + noise[0, 1], safe])
+        us = (-u_end, u_end)
+        p = point(us[0], vs[0]) + noise
+        start = np.array([p[0], p[1], safe])
         segs.append((start, dur(1.2), False))
         segs.append((np.array([start[0], start[1], hover]), dur(0.6), False))
         segs.append((np.array([start[0], start[1], hover]), dur(1.0), True))  # press onto the table
-        for i, y in enumerate(ys):
-            a, b = xs[i % 2], xs[(i + 1) % 2]
-            segs.append((np.array([b, y, hover]), abs(b - a) / speed, True))
+        for i, v in enumerate(vs):
+            a, b = us[i % 2], us[(i + 1) % 2]
+            q = point(b, v)
+            segs.append((np.array([q[0], q[1], hover]), max(0.25, abs(b - a) / speed), True))
             if i + 1 < n_lanes:
-                segs.append((np.array([b, ys[i + 1], hover]), max(0.25, 1.5 * lane_w / speed), True))
+                q = point(b, vs[i + 1])
+                segs.append((np.array([q[0], q[1], hover]), max(0.25, 1.5 * lane_w / speed), True))
         last = segs[-1][0]
         # the follower lags the hand on a stroke towards the base (the eraser drags on the table):
         # hold the last stroke's end, still pressing, before lifting off
