@@ -40,8 +40,8 @@ operator:
   safe_z: 0.08  # m, tool height for moves over the table
   hover: 0.012  # m above the surface where the slow descent onto the patch starts
   force_range: [2.0, 3.5]  # N, the pressure a demo aims for (drawn per demo, inside the band)
-  force_gain: 0.004  # m/(N s), how fast the operator presses harder or softer on what it feels
-  approach_speed: 0.025  # m/s it moves down onto the table until it feels half that pressure
+  force_gain: 4.0  # 1/s, how fast the operator corrects its push by the force it feels
+  approach_speed: 0.025  # m/s it moves down onto the table, then holds that height and pushes
   stroke_speed: [0.05, 0.08]  # m/s along a stroke, drawn per demo
   lane_overlap: [0.15, 0.35]  # share of the eraser's width each lane overlaps the last, per demo
   margin: 0.008  # m the eraser's face runs past the patch's edge at either end of a stroke

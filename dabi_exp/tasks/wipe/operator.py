@@ -26,6 +26,10 @@ from .scene import ERASER_HALF, ERASER_REACH
 
 
 LANE_SLACK = 0.006  # m of the patch's width the lanes cover beyond it (the follower wanders a little)
+STROKE_DWELL_S = 0.25  # s held at each stroke's end, still pressing
+# A short stroke is not rushed: the follower drags the eraser on the table and lags a fast move
+MIN_STROKE_S, MIN_LANE_CHANGE_S = 0.8, 0.5
+PUSH_MAX_N = 8.0  # the most a hand pushes down with
 
 
 def tool_jacobian(q4: np.ndarray) -> np.ndarray:
@@ -115,14 +119,14 @@ class WipeOperator:
         for i, v in enumerate(vs):
             a, b = us[i % 2], us[(i + 1) % 2]
             q = point(b, v)
-            segs.append((np.array([q[0], q[1], hover]), max(0.25, abs(b - a) / speed), True))
+            segs.append((np.array([q[0], q[1], hover]), max(MIN_STROKE_S, abs(b - a) / speed), True))
+            # dwell at the stroke's end: the eraser drags on the table and the follower lags the
+            # hand by millimetres, so the end marks are wiped only once it catches up
+            segs.append((np.array([q[0], q[1], hover]), dur(STROKE_DWELL_S), True))
             if i + 1 < n_lanes:
                 q = point(b, vs[i + 1])
-                segs.append((np.array([q[0], q[1], hover]), max(0.25, 1.5 * lane_w / speed), True))
+                segs.append((np.array([q[0], q[1], hover]), max(MIN_LANE_CHANGE_S, 1.5 * lane_w / speed), True))
         last = segs[-1][0]
-        # the follower lags the hand on a stroke towards the base (the eraser drags on the table):
-        # hold the last stroke's end, still pressing, before lifting off
-        segs.append((last, dur(0.4), True))
         segs.append((np.array([last[0], last[1], safe]), dur(0.6), False))
         segs.append((np.asarray(start_xyz, dtype=float), dur(1.0), False))
         self.segments = segs
@@ -137,8 +141,8 @@ class WipeOperator:
         self.gain = float(op_cfg.force_gain)
         self.approach_speed = float(op_cfg.approach_speed)
         self.grip = float(grip)
-        self.depth = -float(op_cfg.hover)  # m the hand aims below the surface (negative: above)
-        self.hover = float(op_cfg.hover)
+        self.depth = -float(op_cfg.hover)  # m below the surface the hand aims for (negative: above)
+        self.push = 0.0  # N the hand pushes down with
         self.p0 = np.asarray(start_xyz, dtype=float)
         self.seg, self.seg_t0 = -1, self.settle
         self.theta_prev = np.append(ik_down(self.p0), self.grip)
@@ -161,16 +165,21 @@ class WipeOperator:
 
     def hand(self, t: float, theta_l: np.ndarray, omega_l: np.ndarray, tau_l: np.ndarray) -> np.ndarray:
         xyz, pressing = self._where(t)
+        push = np.zeros(5)
         if pressing:
+            # Down onto the table at a set speed; there the hand holds the surface height and
+            # pushes down with a force it corrects by what it feels (integral action), a push
+            # through the leader's Jacobian, so pressing harder never pulls the eraser sideways.
             self.felt = felt_down_force(theta_l, tau_l)
-            rate = self.gain * (self.force_target - self.felt)
-            if self.felt < 0.5 * self.force_target:  # not yet pressing: move down onto the table first
-                rate = max(rate, self.approach_speed)
-            self.depth = float(np.clip(self.depth + rate * self.dt, -self.hover, 0.03))
+            self.depth = min(0.0, self.depth + self.approach_speed * self.dt)
+            if self.depth >= 0.0 or self.felt > 0.1 * self.force_target:
+                self.push = float(np.clip(self.push + self.gain * (self.force_target - self.felt) * self.dt,
+                                          0.0, PUSH_MAX_N))
             xyz = np.array([xyz[0], xyz[1], self.surface_z - self.depth])
+            push[:4] = tool_jacobian(np.asarray(theta_l[:4], dtype=float)).T @ np.array([0.0, 0.0, -self.push])
         th = np.append(ik_down(xyz), self.grip)
         om = (th - self.theta_prev) / self.dt
         self.theta_prev = th
         self.tremor += self.tremor_a * (self.rng.normal(0, 1, 5) * self.tremor_std * math.sqrt(2 / self.tremor_a)
                                         - self.tremor)
-        return self.kp * (th - theta_l) + self.kd * (om - omega_l) + self.tremor
+        return self.kp * (th - theta_l) + self.kd * (om - omega_l) + push + self.tremor
