@@ -135,3 +135,36 @@ def test_the_wipe_task_runs_the_whole_pipeline(tmp_path):
     assert "Wipe" in table and "Clean" in table and "Grey soot" in table
     replayed = json.loads((runs["replay"] / "eval" / "results.json").read_text())
     assert {t["replayed_object"] for o in replayed["objects"] for t in o["trials"]} == {"ink_blot"}
+
+
+def test_the_operators_strokes_follow_the_patch_and_its_yaw():
+    """The planned pressing path covers the patch's marks and stays near it, so where the patch
+    lies and how it is turned decides the path (what the cameras must tell the policy)."""
+    import math
+
+    from dabi_exp.tasks.wipe.operator import WipeOperator
+    from dabi_exp.tasks.wipe.patches import PATCHES
+    from dabi_exp.tasks.wipe.rig import HOME_XYZ
+
+    cfg = OmegaConf.load(SOURCE)
+    size = PATCHES["marker_red"].size
+
+    def pressed_path(xy, yaw):
+        op = WipeOperator(cfg.operator, xy, yaw, size, np.random.default_rng(0), np.ones(5), 1e-3, HOME_XYZ, -0.004)
+        pts, p0 = [], np.asarray(HOME_XYZ, float)
+        for end, _, pressing in op.segments:
+            if pressing:
+                pts += [p0 + a * (end - p0) for a in np.linspace(0, 1, 20)]
+            p0 = end
+        return np.array(pts)[:, :2]
+
+    for yaw in (0.0, 0.7, 2.0):
+        path = pressed_path((0.17, 0.01), yaw)
+        # in the patch's own frame the path stays within its half-extents plus the eraser's reach
+        c, s = math.cos(yaw), math.sin(yaw)
+        d = path - [0.17, 0.01]
+        u, v = d @ [c, s], d @ [-s, c]
+        assert np.abs(u).max() <= size[0] / 2 + 0.02 and np.abs(v).max() <= size[1] / 2 + 0.02
+    a, b = pressed_path((0.17, 0.01), 0.0), pressed_path((0.17, 0.01), 1.2)
+    n = min(len(a), len(b))
+    assert np.abs(a[:n] - b[:n]).max() > 0.01  # another yaw, another path
