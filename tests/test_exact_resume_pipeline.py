@@ -19,7 +19,8 @@ pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parents[1]
 ARGS = ["experiment=table2_smoke", "augment=dabi", "threads=1", "trainer.max_steps=60",
         "trainer.checkpoint_every_n_steps=7", "trainer.val_check_interval=20", "trainer.enable_progress_bar=false",
-        "eval.objects=[foam_ball,bottle_cap]", "eval.trials=3", "eval.max_seconds=1"]
+        "eval.objects=[foam_ball,bottle_cap]", "eval.trials=4", "eval.max_seconds=1"]
+N_TRIALS = 2 * 4  # eval.objects x eval.trials
 
 
 def _cmd(run, envs):
@@ -50,7 +51,7 @@ def _kill_when(cmd, env, ready, rng, timeout=1800) -> bool:
     return alive
 
 
-@pytest.mark.parametrize("envs", [1, 4])  # 4: lock-step, 6 trials on 4 envs, padded calls
+@pytest.mark.parametrize("envs", [1, 4])  # 4: lock-step, 8 trials on 4 envs, padded calls
 def test_a_job_killed_in_training_and_in_evaluation_ends_as_if_never_interrupted(tmp_path, envs):
     seed = random.SystemRandom().randrange(1 << 30)
     rng = random.Random(seed)
@@ -65,7 +66,9 @@ def test_a_job_killed_in_training_and_in_evaluation_ends_as_if_never_interrupted
         r = rng.randint(1, total_rows - 1)
         landed.append(("train", r, _kill_when(_cmd(run, envs), env, lambda r=r: _rows(run) >= r, rng)))
     for _ in range(3):  # inside evaluation: after a random number of finished trials
-        k = rng.randint(0, 5)
+        # after k finished trials at least envs + 1 are left, a whole lock-step batch and more:
+        # the kill then lands inside the evaluation, never after its results are written
+        k = rng.randint(0, N_TRIALS - envs - 1)
         landed.append(("eval", k, _kill_when(_cmd(run, envs), env, lambda k=k: (run / "eval" / "trials").is_dir()
                                               and _trials(run) >= k, rng)))
     assert sum(alive for *_, alive in landed) >= 5, f"envs {envs}, kill seed {seed}: {landed}"
