@@ -45,11 +45,11 @@ def tool_jacobian(q4: np.ndarray) -> np.ndarray:
     return out
 
 
-def felt_down_force(theta_l: np.ndarray, tau_l: np.ndarray) -> float:
-    """N the leader is held back with, downward at the tool: the operator pushes the leader down
-    (its recorded torque is the torque it applies to the hand, -J^T F_hand) and, through the
-    force channel, feels the follower's contact."""
-    jac = tool_jacobian(np.asarray(theta_l[:4], dtype=float))
+def felt_down_force(jac: np.ndarray, tau_l: np.ndarray) -> float:
+    """N the leader is held back with, downward at the tool (``jac``: the leader's
+    :func:`tool_jacobian`): the operator pushes the leader down (its recorded torque is the
+    torque it applies to the hand, -J^T F_hand) and, through the force channel, feels the
+    follower's contact."""
     # least squares of tau = J^T f (4 torques, 3 force components): f = (J J^T)^-1 J tau
     f_hand = np.linalg.solve(jac @ jac.T, jac @ -np.asarray(tau_l[:4], dtype=float))
     return float(-f_hand[2])
@@ -67,7 +67,7 @@ class WipeOperator:
 
     def __init__(self, op_cfg, patch_xy, patch_yaw: float, patch_size, rng: np.random.Generator,
                  hand_inertia: np.ndarray, dt: float, start_xyz, grip: float):
-        self.cfg, self.rng, self.dt = op_cfg, rng, dt
+        self.rng, self.dt = rng, dt
         f_lo, f_hi = _pair(op_cfg, "force_range")
         v_lo, v_hi = _pair(op_cfg, "stroke_speed")
         o_lo, o_hi = _pair(op_cfg, "lane_overlap")
@@ -155,9 +155,7 @@ class WipeOperator:
                 self.p0 = self.segments[self.seg][0]
                 self.seg_t0 += self.segments[self.seg][1]
             self.seg += 1
-        if self.seg < 0:
-            return self.p0, False
-        if self.seg >= n:
+        if not 0 <= self.seg < n:  # settling before the first segment, or done
             return self.p0, False
         end, d, pressing = self.segments[self.seg]
         s = min_jerk((t - self.seg_t0) / d)
@@ -170,13 +168,14 @@ class WipeOperator:
             # Down onto the table at a set speed; there the hand holds the surface height and
             # pushes down with a force it corrects by what it feels (integral action), a push
             # through the leader's Jacobian, so pressing harder never pulls the eraser sideways.
-            self.felt = felt_down_force(theta_l, tau_l)
+            jac = tool_jacobian(np.asarray(theta_l[:4], dtype=float))  # once a tick: felt and pushed through it
+            self.felt = felt_down_force(jac, tau_l)
             self.depth = min(0.0, self.depth + self.approach_speed * self.dt)
             if self.depth >= 0.0 or self.felt > 0.1 * self.force_target:
                 self.push = float(np.clip(self.push + self.gain * (self.force_target - self.felt) * self.dt,
                                           0.0, PUSH_MAX_N))
             xyz = np.array([xyz[0], xyz[1], self.surface_z - self.depth])
-            push[:4] = tool_jacobian(np.asarray(theta_l[:4], dtype=float)).T @ np.array([0.0, 0.0, -self.push])
+            push[:4] = jac.T @ np.array([0.0, 0.0, -self.push])
         th = np.append(ik_down(xyz), self.grip)
         om = (th - self.theta_prev) / self.dt
         self.theta_prev = th
