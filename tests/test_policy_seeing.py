@@ -119,6 +119,40 @@ def test_state_channels_leave_out_whole_quantities():
     assert BiActLightningModule(tiny(), CAMS, (32, 48), stats=STATS).model.state_mask is None
 
 
+def test_action_weights_weight_the_quantities_and_equal_ones_are_the_plain_loss():
+    plain = BiActLightningModule(tiny(), CAMS, (32, 48), stats=STATS)
+    equal = BiActLightningModule(tiny(action_weights={"angle": 2.0, "velocity": 2.0, "torque": 2.0}),
+                                 CAMS, (32, 48), stats=STATS)
+    angles = BiActLightningModule(tiny(action_weights={"angle": 1.0, "velocity": 0.0, "torque": 0.0}),
+                                  CAMS, (32, 48), stats=STATS)
+    for m in (equal, angles):
+        m.load_state_dict(plain.state_dict())
+    b = batch()
+    out = {}
+    for name, m in (("plain", plain), ("equal", equal), ("angles", angles)):
+        torch.manual_seed(0)
+        out[name] = m.compute_loss(b)
+    assert torch.equal(out["plain"]["loss"], out["equal"]["loss"])  # equal weights: the same op
+    assert torch.equal(out["plain"]["l1"], out["angles"]["l1"])  # train/l1 stays the plain mean
+    # angles only: the loss is the angle block's mean error (plus the same KL term)
+    torch.manual_seed(0)
+    pred, mu, logvar = angles.model(b["images"], angles.normalizer.normalize_state(b["state"]),
+                                    angles.normalizer.normalize_action(b["actions"]), b["is_pad"])[:3]
+    angle_l1 = (pred[..., :5] - b["actions"][..., :5]).abs().mean()
+    kl = out["angles"]["kl"]
+    torch.testing.assert_close(out["angles"]["loss"], angle_l1 + angles.cfg.kl_weight * kl)
+    # which is not the plain loss over all 15 elements
+    assert not torch.equal(out["angles"]["loss"], out["plain"]["loss"])
+
+
+@pytest.mark.parametrize("bad", [{"angle": 1.0}, {"angle": 1.0, "velocity": 1.0, "torque": -1.0},
+                                 {"angle": 0, "velocity": 0, "torque": 0},
+                                 {"angle": 1.0, "velocity": 1.0, "torque": 1.0, "force": 1.0}, [1, 1, 1]])
+def test_action_weights_are_checked(bad):
+    with pytest.raises(ValueError, match="model.action_weights"):
+        BiActConfig.from_cfg(tiny(action_weights=bad))
+
+
 @pytest.mark.parametrize("bad", [[], ["angle", "angle"], ["position"], "torque"])
 def test_state_channels_are_checked(bad):
     with pytest.raises(ValueError, match="model.state_channels"):

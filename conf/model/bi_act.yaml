@@ -23,6 +23,7 @@ image_shift: 0            # px of random shift of training images (0 = off)
 state_dropout: 0.0        # share of training samples whose state token is replaced by a learned one
 state_input: true         # false: no state token at all (images only)
 state_channels: [angle, velocity, torque]  # follower quantities given; the others read as their mean
+action_weights: {angle: 1.0, velocity: 1.0, torque: 1.0}  # L1 weight per leader quantity (equal = the plain mean)
 use_cvae: true            # false: no style encoder, z = 0, no KL
 aux_targets: []           # meta.yaml labels a training-only head predicts from the visual tokens
 aux_weight: 0.0           # its loss weight (0 = no head)

@@ -218,6 +218,15 @@ def masked_l1(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor) ->
     return ((pred - target).abs() * valid).sum() / denom
 
 
+def weighted_masked_l1(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor,
+                       weights: torch.Tensor) -> torch.Tensor:
+    """:func:`masked_l1` with a weight per action element ``weights`` [action_dim], divided by the
+    weights' sum instead of the element count (equal weights give the plain mean)."""
+    valid = (~is_pad.bool()).unsqueeze(-1).to(pred.dtype)
+    denom = (valid.sum() * weights.sum()).clamp_min(1e-12)
+    return ((pred - target).abs() * valid * weights).sum() / denom
+
+
 def kl_divergence(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
     """KL(N(mu, sigma^2) || N(0, 1)) summed over latent dims, mean over the batch (as ACT)."""
     return (-0.5 * (1 + logvar - mu.pow(2) - logvar.exp())).sum(-1).mean()

@@ -65,6 +65,12 @@ class BiActConfig:
     # (e.g. without torque) or to keep what control needs while dropping what names the demo
     # (the arm angles). The default, all three, is the original Bi-ACT.
     state_channels: list[str] = field(default_factory=lambda: list(STATE_QUANTITIES))
+    # Weight of each leader quantity's L1 in the action loss (the loss is divided by the weights'
+    # sum over the action's elements, so equal weights are the plain mean). An L1 gradient is as
+    # large for a torque element as for an angle one, so with equal weights 10 of the 15 elements
+    # pulling the network are the hard-to-predict velocity and torque; the grasp needs the angles.
+    # All 1.0 (the default) is the original loss, bit for bit; train/l1 is always the plain mean.
+    action_weights: dict[str, float] = field(default_factory=lambda: {q: 1.0 for q in STATE_QUANTITIES})
     # The CVAE style encoder and its KL term; false trains a plain deterministic transformer (z = 0).
     use_cvae: bool = True
     # Training-only auxiliary head predicting these per-episode labels (meta.yaml keys holding a
@@ -79,6 +85,10 @@ class BiActConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    @property
+    def equal_action_weights(self) -> bool:
+        return len(set(self.action_weights.values())) == 1
 
     @classmethod
     def from_cfg(cls, cfg: Mapping[str, Any] | Any, check_weights_file: bool = True,
@@ -150,6 +160,14 @@ class BiActConfig:
         need(self.state_dim % len(STATE_QUANTITIES) == 0 or self.state_channels == list(STATE_QUANTITIES),
              "state_channels", f"needs model.state_dim={self.state_dim} to be {len(STATE_QUANTITIES)} "
              "blocks (angle, velocity, torque per joint) to pick channels")
+        need(isinstance(self.action_weights, Mapping) and set(self.action_weights) == set(STATE_QUANTITIES)
+             and all(_is_num(w) and w >= 0 for w in self.action_weights.values())
+             and any(w > 0 for w in self.action_weights.values()),
+             "action_weights", f"must map each of {list(STATE_QUANTITIES)} to a weight >= 0 (not all 0)")
+        self.action_weights = {q: float(self.action_weights[q]) for q in STATE_QUANTITIES}
+        need(self.action_dim % len(STATE_QUANTITIES) == 0 or self.equal_action_weights,
+             "action_weights", f"needs model.action_dim={self.action_dim} to be {len(STATE_QUANTITIES)} "
+             "blocks (angle, velocity, torque per joint) to weight quantities")
         need(isinstance(self.use_cvae, bool), "use_cvae", "must be true or false")
         need(_is_num(self.aux_weight) and self.aux_weight >= 0, "aux_weight", "must be >= 0")
         need(isinstance(self.aux_targets, (list, tuple)) and all(isinstance(k, str) and k for k in self.aux_targets),

@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from .bi_act import BiActModel, kl_divergence, masked_l1
-from .config import BiActConfig
+from .bi_act import BiActModel, kl_divergence, masked_l1, weighted_masked_l1
+from .config import STATE_QUANTITIES, BiActConfig
 from .normalizer import Normalizer
 from .plugin import PolicyModule
 from .schedule import attach_schedule
@@ -93,12 +93,23 @@ class BiActLightningModule(PolicyModule):
         pred, mu, logvar = out[:3]
         l1 = masked_l1(pred.float(), actions, is_pad)
         kl = kl_divergence(mu.float(), logvar.float()) if mu is not None else torch.zeros((), device=l1.device)
-        loss = l1 + self.cfg.kl_weight * kl
+        if self.cfg.equal_action_weights:  # the original loss: no weighting op, bit for bit
+            loss = l1 + self.cfg.kl_weight * kl
+        else:
+            loss = weighted_masked_l1(pred.float(), actions, is_pad, self._action_weight_vector(actions))
+            loss = loss + self.cfg.kl_weight * kl
         losses = {"l1": l1, "kl": kl}
         if aux:
             losses["aux"] = torch.nn.functional.mse_loss(out[3].float(), batch["labels"].float())
             loss = loss + self.cfg.aux_weight * losses["aux"]
         return {"loss": loss, **losses}
+
+    def _action_weight_vector(self, actions: torch.Tensor) -> torch.Tensor:
+        """model.action_weights spread over the action's quantity blocks (joints per block)."""
+        per = actions.shape[-1] // len(STATE_QUANTITIES)
+        w = torch.tensor([self.cfg.action_weights[q] for q in STATE_QUANTITIES], dtype=actions.dtype,
+                         device=actions.device)
+        return w.repeat_interleave(per)
 
     def training_step(self, batch, batch_idx):
         out = self.compute_loss(batch)
