@@ -79,6 +79,12 @@ def describe(result: dict) -> str:
                  f"{sw['demos_differ_rad']:.4f} rad: ratio {sw['ratio']:.3f} ({sw['pairs']} pairs)")
     for f, v in sw["by_fraction"].items():
         lines.append(f"  at {float(f):.0%} of the demo: ratio {v['ratio']:.3f}")
+    gf = result.get("grasp_fit")
+    if gf:
+        fits = ", ".join(f"{float(s) * 1000:.0f} ms before: {v['median_cm']:.2f} cm"
+                         for s, v in gf["by_lead_s"].items())
+        lines.append(f"grasp fit on {gf['demos']} training demos (median tool-point error of the predicted "
+                     f"pose at the grasp, chunk issued {fits})")
     return "\n".join(lines)
 
 

@@ -86,3 +86,56 @@ def test_probe_app_names_a_checkpoint_that_is_no_run_s(tmp_path):
     with pytest.raises(ValueError, match="config_resolved.yaml"):
         probe(cfg)
     assert not (tmp_path / "probe.json").exists()
+
+
+def _grasp_episode(frames=200, ratio=10, grasp_at=0.45, arm=(0.1, 0.6, -0.9, 0.3)):
+    """A demo whose leader holds the arm still and closes the gripper around ``grasp_at``."""
+    t_robot = np.arange(frames * ratio) / 1000.0
+    leader = np.zeros((len(t_robot), 15), np.float32)
+    leader[:, :4] = arm
+    n = len(t_robot)
+    leader[:, 4] = 0.016
+    close = int(grasp_at * n)
+    leader[close:close + 20, 4] = np.linspace(0.016, 0.002, 20)
+    leader[close + 20:, 4] = 0.002
+    images = np.zeros((frames, 8, 8, 3), np.uint8)
+    cams = {c: CameraStream(np.arange(frames) * ratio / 1000.0, images) for c in ("overhead", "gripper")}
+    return Episode(t_robot, leader, leader.copy(), cams, {"object": "foam_ball", "object_xy": [0.1, 0.0]},
+                   path=None)
+
+
+class _ArmPolicy:
+    """Predicts the arm pose ``arm`` for the whole chunk."""
+
+    camera_names = ["overhead", "gripper"]
+
+    def __init__(self, arm):
+        self.arm = np.asarray(arm, np.float32)
+
+    def __call__(self, images, state):
+        out = np.zeros((60, 15), np.float32)
+        out[:, :4] = self.arm
+        return out
+
+
+def test_grasp_fit_measures_the_predicted_tool_point_at_the_grasp():
+    from dabi_exp.evaluation.probe import grasp_fit, grasp_sample
+    from dabi_exp.source.sim.kinematics import JOINT1_ORIGIN, forward_kinematics
+
+    arm = (0.1, 0.6, -0.9, 0.3)
+    ep = _grasp_episode(arm=arm)
+    g = grasp_sample(ep.leader)
+    assert 900 <= g < 920  # inside the closing ramp
+    exact = grasp_fit(_ArmPolicy(arm), [ep, _grasp_episode(arm=arm)])
+    assert exact["demos"] == 2
+    assert set(exact["by_lead_s"]) == {"0.1", "0.3", "0.5"}
+    assert all(v["max_cm"] < 1e-4 for v in exact["by_lead_s"].values())
+    off = (arm[0] + 0.05, *arm[1:])  # the base turned 0.05 rad: the tool point moves a chord of it
+    r = float(np.linalg.norm(forward_kinematics(np.array(arm, np.float32))[:2] - JOINT1_ORIGIN[:2]))
+    missed = grasp_fit(_ArmPolicy(off), [ep])
+    for v in missed["by_lead_s"].values():
+        assert v["median_cm"] == pytest.approx(100 * 2 * r * np.sin(0.025), rel=1e-3)
+    # a demo whose gripper never closes has no grasp, and then there is nothing to measure
+    still = _grasp_episode(arm=arm)
+    still.leader[:, 4] = 0.016
+    assert grasp_sample(still.leader) is None and grasp_fit(_ArmPolicy(arm), [still]) is None

@@ -7,7 +7,11 @@
 - **image-swap sensitivity**: for two demos of the same object at different placements, how far
   the predicted arm angles move when the policy is given the other demo's images with its own state,
   divided by how far the two demos' real leader streams differ over the predicted chunk. A policy
-  that servos to what it sees scores near 1; one that steers by its own state near 0.
+  that servos to what it sees scores near 1; one that steers by its own state near 0;
+- **grasp fit**: how far (cm, in the table plane) the tool point of the policy's predicted leader
+  pose at the grasp lies from the demo's own, for chunks issued 0.1-0.5 s before it, on the demos
+  it trained on. A grasp tolerates about a centimetre, so a policy that cannot reproduce its own
+  demos closer than that misses in closed loop whatever it sees.
 """
 
 from __future__ import annotations
@@ -24,6 +28,9 @@ PROBE_FRAMES = 8  # per demo, evenly spaced in PROBE_SPAN
 SWAP_AT = (0.1, 0.2, 0.3, 0.4)  # fractions of a demo where the swap is measured (approach and pick)
 ALPHAS = tuple(10.0 ** np.arange(-3, 5))  # ridge strengths, chosen per fold (generalised CV)
 ARM = slice(0, 4)  # the 4 arm joints' angles of an action
+GRIPPER = 4  # the gripper channel (mean finger travel) of a leader sample
+GRASP_SPAN = (0.2, 0.7)  # where in a Put-in-Drawer demo the grasp is looked for (after the drawer)
+GRASP_LEADS_S = (0.1, 0.3, 0.5)  # how long before the grasp the chunk predicting it is issued
 
 
 def _ridge_dual(k_train: np.ndarray, y_train: np.ndarray) -> np.ndarray:
@@ -140,6 +147,53 @@ def swap_sensitivity(policy, episodes, at: Sequence[float] = SWAP_AT) -> dict:
     }
 
 
+def grasp_sample(leader: np.ndarray, span=GRASP_SPAN) -> int | None:
+    """The robot sample where the leader's gripper closes fastest inside ``span`` of the demo
+    (the grasp), or None when it does not close there (a task without a grasp)."""
+    n = len(leader)
+    lo, hi = int(span[0] * n), int(span[1] * n)
+    if hi - lo < 3:
+        return None
+    closing = np.gradient(leader[lo:hi, GRIPPER].astype(np.float64))
+    k = int(np.argmin(closing))
+    return lo + k if closing[k] < 0 else None
+
+
+def grasp_fit(policy, episodes, leads_s: Sequence[float] = GRASP_LEADS_S) -> dict | None:
+    """Tool-point error (cm, xy) of the predicted leader pose at each demo's grasp (see the module
+    doc), or None when no demo has a grasp."""
+    from dabi_exp.source.sim.kinematics import forward_kinematics
+
+    cams = policy.camera_names
+    errors: dict[float, list[float]] = {float(s): [] for s in leads_s}
+    grasp_xy = []
+    for ep in episodes:
+        ig = grasp_sample(ep.leader)
+        if ig is None:
+            continue
+        cam_t = ep.cameras[cams[0]].t
+        stride = max(1, round(len(ep.robot_t) / max(len(cam_t), 1)))
+        truth = forward_kinematics(ep.leader[ig, ARM])[:2]
+        grasp_xy.append(truth)
+        period = float(np.median(np.diff(cam_t))) if len(cam_t) > 1 else 0.01
+        for lead in errors:
+            k = int(np.searchsorted(cam_t, ep.robot_t[ig])) - round(lead / period)
+            if k < 0:
+                continue
+            images, state, i = _frame_obs(ep, cams, k)
+            chunk = policy(images, state)
+            j = (ig - i) // stride - 1  # the chunk's action for the grasp's camera step
+            if 0 <= j < len(chunk):
+                errors[lead].append(100.0 * float(np.linalg.norm(forward_kinematics(chunk[j, ARM])[:2] - truth)))
+    if not grasp_xy:
+        return None
+    spread = np.asarray(grasp_xy).std(0) * 100.0
+    return {"demos": len(grasp_xy), "grasp_spread_cm": [float(v) for v in spread],
+            "by_lead_s": {f"{s:g}": {"median_cm": float(np.median(v)), "mean_cm": float(np.mean(v)),
+                                     "max_cm": float(np.max(v)), "n": len(v)}
+                          for s, v in errors.items() if v}}
+
+
 def probe_policy(policy, episodes) -> dict:
     """Both measurements for ``policy`` (an InferencePolicy) on ``episodes`` (its training demos)."""
     feats, xy, groups = visual_features(policy, episodes)
@@ -148,4 +202,5 @@ def probe_policy(policy, episodes) -> dict:
                          "demos": len(np.unique(groups)), "frames": len(groups),
                          "features": int(feats.shape[1]), "span": list(PROBE_SPAN)},
         "image_swap": swap_sensitivity(policy, episodes),
+        "grasp_fit": grasp_fit(policy, episodes),
     }
