@@ -229,9 +229,16 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
 
         with CLOCK.section("train.setup"):
             episodes = load_dataset(root)
-            dm = DabiDataModule(episodes, build_augmenter(cfg.augment), chunk_size=cfg.data.chunk_size,
-                                batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
-                                split_seed=cfg.data.split_seed, num_workers=0)
+            try:  # the job's own data module (sampling, seed, the labels an aux head trains on)
+                from dabi_exp.run.pipeline import build_datamodule, parse_run
+            except ImportError:  # a --baseline revision older than build_datamodule
+                dm = DabiDataModule(episodes, build_augmenter(cfg.augment), chunk_size=cfg.data.chunk_size,
+                                    batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
+                                    split_seed=cfg.data.split_seed, num_workers=0)
+            else:
+                with open_dict(cfg):
+                    cfg.data.num_workers = 0
+                dm = build_datamodule(cfg, parse_run(cfg), episodes)
             dm.setup()
         TRAINING[0] = True
         with CLOCK.section("train.other"):

@@ -134,6 +134,19 @@ def route_lightning_logs_through_hydra() -> None:
             logger.propagate = True
 
 
+def build_datamodule(cfg: DictConfig, plan: RunPlan, episodes):
+    """The job's data module, as every job builds it: the ``data.*`` keys, the training seed (the
+    data order) and the labels its policy trains on (``label_keys``), from the plan's augmenter."""
+    from dabi_exp.data import DabiDataModule
+
+    return DabiDataModule(episodes, plan.augmenter, chunk_size=cfg.data.chunk_size,
+                          batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
+                          split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers,
+                          sampling=str(cfg.data.get("sampling", "frames")),
+                          split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed),
+                          label_keys=plan.model.cls.label_keys(plan.model.config))
+
+
 def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None = None) -> dict | None:
     """Run one job of the study in ``run_dir``; returns the evaluation results (None if skipped).
     ``parallel_jobs``: jobs sharing the machine (default: the running Hydra launcher's n_jobs)."""
@@ -168,12 +181,7 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
         raise RecordingError(f"{e} (generated recordings: delete {root} to record them again)") from None
     if not getattr(parsed.augmenter, "trains_policy", True):  # augment=replay: Table II's blind floor
         return run_blind_replay(parsed.evaluation, cfg.eval.enabled, run_dir, episodes)
-    datamodule = DabiDataModule(episodes, parsed.augmenter, chunk_size=cfg.data.chunk_size,
-                                batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
-                                split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers,
-                                sampling=str(cfg.data.get("sampling", "frames")),
-                                split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed),
-                                label_keys=parsed.model.cls.label_keys(parsed.model.config))
+    datamodule = build_datamodule(cfg, parsed, episodes)
     datamodule.setup()  # plan errors (e.g. a non-integer ratio) surface before training
     log.info("Method %s: %s", cfg.method, datamodule.train_dataset.describe())
     checkpoint = train_policy(parsed.training, datamodule, run_dir, resume=plan == RESUME)
