@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
-    from dabi_exp.evaluation.probe import _frame_obs
+    from dabi_exp.evaluation.probe import _frame_obs, frame_stride, leader_chunk
     from dabi_exp.formats.recording import QUANTITIES, load_dataset
     from dabi_exp.policy.inference import load_policy
 
@@ -41,11 +41,11 @@ def main(argv: list[str] | None = None) -> int:
     errors = []
     for ep in episodes[::2]:
         cam_t = ep.cameras[cams[0]].t
-        stride = max(1, round(len(ep.robot_t) / len(cam_t)))
+        stride = frame_stride(ep, cams)
         for k in rng.integers(0, max(1, len(cam_t) - 60), args.samples):
             images, state, i = _frame_obs(ep, cams, int(k))
             chunk = policy(images, state)
-            truth = ep.leader[i + stride: i + stride * (len(chunk) + 1): stride]
+            truth = leader_chunk(ep, i, stride, len(chunk))
             m = min(len(truth), len(chunk))
             errors.append(np.abs(chunk[:m] - truth[:m]).mean(0))
     err = np.mean(errors, 0)

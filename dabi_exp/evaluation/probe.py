@@ -83,6 +83,17 @@ def _frame_obs(episode, cams: Sequence[str], k: int) -> tuple[np.ndarray, np.nda
     return np.stack(images), episode.follower[i].astype(np.float32), i
 
 
+def frame_stride(episode, cams: Sequence[str]) -> int:
+    """Robot samples per frame of the reference camera (the chunk's time step in samples)."""
+    return max(1, round(len(episode.robot_t) / max(len(episode.cameras[cams[0]].t), 1)))
+
+
+def leader_chunk(episode, i: int, stride: int, n: int) -> np.ndarray:
+    """The demo's leader samples that a chunk of ``n`` actions predicted at robot sample ``i``
+    stands for (one per camera step after it; fewer at the demo's end)."""
+    return episode.leader[i + stride: i + stride * (n + 1): stride]
+
+
 def visual_features(policy, episodes, span=PROBE_SPAN, per_demo: int = PROBE_FRAMES):
     """(features [N, F], object xy [N, 2], demo index [N]) over ``per_demo`` early frames per demo."""
     model = getattr(policy.module, "model", None)
@@ -117,13 +128,13 @@ def swap_sensitivity(policy, episodes, at: Sequence[float] = SWAP_AT) -> dict:
         for a, b in itertools.pairwise(demos):
             pairs += 1
             ka, kb = len(a.cameras[cams[0]].t), len(b.cameras[cams[0]].t)
-            stride = max(1, round(len(a.robot_t) / max(ka, 1)))
+            stride = frame_stride(a, cams)
             for f in at:
                 img_a, state_a, ia = _frame_obs(a, cams, int(f * (ka - 1)))
                 img_b, _, ib = _frame_obs(b, cams, int(f * (kb - 1)))
                 own, swapped = policy(img_a, state_a)[:, ARM], policy(img_b, state_a)[:, ARM]
-                truth_a = a.leader[ia + stride: ia + stride * (len(own) + 1): stride][:, ARM]
-                truth_b = b.leader[ib + stride: ib + stride * (len(own) + 1): stride][:, ARM]
+                truth_a = leader_chunk(a, ia, stride, len(own))[:, ARM]
+                truth_b = leader_chunk(b, ib, stride, len(own))[:, ARM]
                 m = min(len(truth_a), len(truth_b))
                 if m == 0:
                     continue
@@ -172,7 +183,7 @@ def grasp_fit(policy, episodes, leads_s: Sequence[float] = GRASP_LEADS_S) -> dic
         if ig is None:
             continue
         cam_t = ep.cameras[cams[0]].t
-        stride = max(1, round(len(ep.robot_t) / max(len(cam_t), 1)))
+        stride = frame_stride(ep, cams)
         truth = forward_kinematics(ep.leader[ig, ARM])[:2]
         grasp_xy.append(truth)
         period = float(np.median(np.diff(cam_t))) if len(cam_t) > 1 else 0.01

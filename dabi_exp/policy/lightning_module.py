@@ -59,6 +59,10 @@ class BiActLightningModule(PolicyModule):
             self.normalizer.set_stats(stats)
         self.model = BiActModel(cfg, load_backbone_weights=load_backbone_weights,
                                 n_cameras=len(self.camera_names), aux_dim=int(aux_dim))
+        if not cfg.equal_action_weights:  # model.action_weights over the quantity blocks, made once
+            per = cfg.action_dim // len(STATE_QUANTITIES)
+            weights = torch.tensor([cfg.action_weights[q] for q in STATE_QUANTITIES]).repeat_interleave(per)
+            self.register_buffer("action_weight", weights, persistent=False)
         self.optimizer_options: dict[str, Any] = {}  # e.g. {"fused": True} (trainer.fused_optimizer)
         # (Schedule, total optimizer steps) set by train_policy; None = constant learning rates
         self.lr_schedule = None
@@ -96,20 +100,13 @@ class BiActLightningModule(PolicyModule):
         if self.cfg.equal_action_weights:  # the original loss: no weighting op, bit for bit
             loss = l1 + self.cfg.kl_weight * kl
         else:
-            loss = weighted_masked_l1(pred.float(), actions, is_pad, self._action_weight_vector(actions))
+            loss = weighted_masked_l1(pred.float(), actions, is_pad, self.action_weight)
             loss = loss + self.cfg.kl_weight * kl
         losses = {"l1": l1, "kl": kl}
         if aux:
             losses["aux"] = torch.nn.functional.mse_loss(out[3].float(), batch["labels"].float())
             loss = loss + self.cfg.aux_weight * losses["aux"]
         return {"loss": loss, **losses}
-
-    def _action_weight_vector(self, actions: torch.Tensor) -> torch.Tensor:
-        """model.action_weights spread over the action's quantity blocks (joints per block)."""
-        per = actions.shape[-1] // len(STATE_QUANTITIES)
-        w = torch.tensor([self.cfg.action_weights[q] for q in STATE_QUANTITIES], dtype=actions.dtype,
-                         device=actions.device)
-        return w.repeat_interleave(per)
 
     def training_step(self, batch, batch_idx):
         out = self.compute_loss(batch)

@@ -152,7 +152,6 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
     ``parallel_jobs``: jobs sharing the machine (default: the running Hydra launcher's n_jobs)."""
     import torch
 
-    from dabi_exp.data import DabiDataModule
     from dabi_exp.policy.training import train_policy
     from dabi_exp.run.run_state import RESUME, SKIP, plan_run
     from dabi_exp.run.threads import job_threads, launcher_jobs
