@@ -62,6 +62,17 @@ class Scene:
                              spinningFriction=float(cfg.finger_spinning_friction), physicsClientId=c)
         for j in range(-1, 4):
             p.changeDynamics(self.arm, j, lateralFriction=0.5, physicsClientId=c)
+        self._pose_arm(arm_q0)
+        self.object_name = object_name
+        hz = A.object_half_height(object_name)
+        self.object_half_height = hz
+        self.object = A.create_object(c, object_name, [object_xy[0], object_xy[1], hz + 0.0005], yaw)
+        self._zeros6 = [0.0] * 6
+        self._table_as_background()
+
+    def _pose_arm(self, arm_q0) -> None:
+        """The arm at ``arm_q0`` (4 arm angles, the finger opening), actuated by torque only."""
+        c = self.client
         self.joints = list(A.ARM_JOINTS + A.FINGER_JOINTS)
         for j, q in zip(A.ARM_JOINTS, arm_q0[:4]):
             p.resetJointState(self.arm, j, float(q), physicsClientId=c)
@@ -70,18 +81,16 @@ class Scene:
         # Disable the default velocity motors so TORQUE_CONTROL is the only actuation.
         p.setJointMotorControlArray(self.arm, self.joints, p.VELOCITY_CONTROL, forces=[0.0] * 6,
                                     physicsClientId=c)
-        self.object_name = object_name
-        hz = A.object_half_height(object_name)
-        self.object_half_height = hz
-        self.object = A.create_object(c, object_name, [object_xy[0], object_xy[1], hz + 0.0005], yaw)
-        self._zeros6 = [0.0] * 6
+
+    def _table_as_background(self) -> None:
+        """With ``scene.table_as_background`` (default on): TinyRenderer's cost is mostly filling
+        the big table triangles, and the flat table renders as one uniform colour (no shadows).
+        Render it once, then hide it and paint the empty (far-depth) pixels with that colour:
+        identical frames, ~3x faster. Called last in a build, once the world is complete."""
         self._table_rgb = None
-        if bool(cfg.get("table_as_background", True)):
-            # TinyRenderer's cost is mostly filling the big table triangles, and the flat table
-            # renders as one uniform colour (no shadows). Render it once, then hide it and paint
-            # the empty (far-depth) pixels with that colour: identical frames, ~3x faster.
+        if bool(self.cfg.get("table_as_background", True)):
             img, _ = self._raw("overhead")
-            p.changeVisualShape(self.table, -1, rgbaColor=[1, 1, 1, 0], physicsClientId=c)
+            p.changeVisualShape(self.table, -1, rgbaColor=[1, 1, 1, 0], physicsClientId=self.client)
             _, depth2 = self._raw("overhead")
             bg = depth2 >= 1.0 - 1e-7
             self._table_rgb = np.median(img[bg], axis=0).astype(np.uint8) if bg.any() else \

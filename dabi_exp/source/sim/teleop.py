@@ -7,8 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import kinematics as K
-from .control import JointObserver, LeaderModel, bilateral_refs, encoder
+from .bilateral_loop import n_frames_due, record_bilateral
 from .operator import ScriptedOperator
 from .rig import HOME_GRIP, HOME_XYZ, SimRig, u64
 from .scene import CAMERA_NAMES
@@ -56,11 +55,9 @@ class Teleop(SimRig):
             hand=None, start: np.ndarray | None = None) -> DemoResult:
         """Record one demo. ``hand(t, θ_l, ω_l) -> torque[5]`` and ``start`` (5 channels) replace
         the scripted operator and the home pose (for tests); then ``max_seconds`` is required."""
-        cfg, prm, sc, dt = self.cfg, self.params, self.scene, self.dt
+        cfg, sc, dt = self.cfg, self.scene, self.dt
         rng = np.random.default_rng([u64(seed), 11])
         placement, th0 = self.place_object(object_name, seed, start)
-        lead_cfg = cfg.control.leader
-        leader = LeaderModel(lead_cfg.inertia, lead_cfg.damping, K.LOWER, K.UPPER, th0, dt)
         op = None
         if hand is None:
             op = ScriptedOperator(cfg.operator, sc, rng, self.hand_inertia, dt, HOME_XYZ, HOME_GRIP,
@@ -70,49 +67,17 @@ class Teleop(SimRig):
             if max_seconds is None:
                 raise ValueError("Teleop.run: a custom hand needs max_seconds")
             total = float(max_seconds)
-        q6, v6 = sc.read()
-        grav = sc.gravity(q6)
-        enc = prm.encoder_counts
-        obs_f = JointObserver(prm, encoder(sc.to_channels(q6), enc))
-        obs_l = JointObserver(prm, encoder(leader.theta, enc))
-        obs_f.reset_bias(grav, grav)
-        obs_l.reset_bias(np.zeros(5), np.zeros(5))
-        cmd_f, cmd_l = grav.copy(), np.zeros(5)
         duration = total if max_seconds is None else min(total, float(max_seconds))
         n = self.frame_aligned_ticks(duration)
-        L = np.empty((n, 15), np.float32)
-        F = np.empty((n, 15), np.float32)
-        # Which frames each camera keeps, when they were stamped and which tick's scene they show.
-        schedules = {c: self.camera_timing.schedule(n, seed, ci) for ci, c in enumerate(CAMERA_NAMES)}
-        frames = {c: np.empty((len(schedules[c].t), sc.h, sc.w, 3), np.uint8) for c in CAMERA_NAMES} \
-            if render else {}
-        # frames due at each tick, per camera (content ticks are non-decreasing)
-        render_at = {c: _frames_by_tick(schedules[c].content_tick) for c in CAMERA_NAMES} if render else {}
         flags = empty_stages()
-        lim = prm.torque_limit
-        for k in range(n):
-            t = k * dt
-            q6, v6 = sc.read()
-            th_f = encoder(sc.to_channels(q6), enc)  # measured angles (what is recorded)
-            th_l = encoder(leader.theta, enc)
-            grav = sc.gravity(q6)
-            obs_f.update(th_f, cmd_f, grav)
-            obs_l.update(th_l, cmd_l, leader.b * obs_l.omega)  # modelled viscous friction
-            L[k, :5], L[k, 5:10], L[k, 10:] = th_l, obs_l.omega, obs_l.tau_res
-            F[k, :5], F[k, 5:10], F[k, 10:] = th_f, obs_f.omega, obs_f.tau_res
-            for c, due in render_at.items():
-                span = due.get(k)
-                if span is not None:
-                    frames[c][span[0]:span[1]] = sc.render(c)
-            if k % self.ratio == 0:
-                flags = update_stages(flags, sc.snapshot(), self.thresholds)
-            ref_l, ref_f = bilateral_refs(prm, th_l, obs_l.omega, obs_l.tau_res,
-                                          th_f, obs_f.omega, obs_f.tau_res)
-            cmd_l = np.clip(ref_l + obs_l.tau_dis, -lim, lim)
-            cmd_f = np.clip(ref_f + obs_f.tau_dis, -lim, lim)
-            leader.step(cmd_l, hand(t, leader.theta, leader.omega))  # the hand touches the true arm
-            sc.apply(cmd_f, q6, v6)
-            sc.step()
+
+        def score(_t: float) -> None:
+            nonlocal flags
+            flags = update_stages(flags, sc.snapshot(), self.thresholds)
+
+        rec = record_bilateral(self, th0, lambda t, th, om, _tau: hand(t, th, om), n, seed, CAMERA_NAMES,
+                               render, on_frame=score)
+        L, F, schedules = rec.leader, rec.follower, rec.schedules
         flags = update_stages(flags, sc.snapshot(), self.thresholds)
         # t = tick / robot_hz and frame i at i / camera_hz: both correctly rounded quotients of the
         # same real number, so with an ideal camera robot_t[ratio * i] == frame_t[i] exactly.
@@ -129,15 +94,4 @@ class Teleop(SimRig):
             info["operator_speed"] = round(float(op.speed), 4)
             info["operator_pauses"] = sum(kind == "pause" for kind, *_ in op.segments)
             info["operator_corrections"] = sum(kind == "correct" for kind, *_ in op.segments)
-        return DemoResult(robot_t, L, F, frame_t, frames, flags, int(seed), object_name, info)
-
-
-def n_frames_due(n_ticks: int, ratio: int) -> int:
-    return (int(n_ticks) - 1) // int(ratio) + 1
-
-
-def _frames_by_tick(content_tick: np.ndarray) -> dict[int, tuple[int, int]]:
-    """tick -> [first, end) of the kept frames that show that tick's scene."""
-    ticks, first = np.unique(content_tick, return_index=True)
-    ends = np.append(first[1:], len(content_tick))
-    return {int(t): (int(a), int(b)) for t, a, b in zip(ticks, first, ends)}
+        return DemoResult(robot_t, L, F, frame_t, rec.frames, flags, int(seed), object_name, info)

@@ -11,11 +11,10 @@ import numpy as np
 from tqdm import tqdm
 
 from dabi_exp.formats.recording import CameraStream, Episode, save_episode, write_dataset_info
-from dabi_exp.source.sim.control import JointObserver, LeaderModel, bilateral_refs, encoder
-from dabi_exp.source.sim import kinematics as K
+from dabi_exp.source.sim.bilateral_loop import n_frames_due, record_bilateral
 from dabi_exp.source.sim.placement import u64
 from dabi_exp.source.sim.recorder import SimRecordingError, demo_seed
-from dabi_exp.source.sim.teleop import _frames_by_tick, force_ratio, n_frames_due, tracking_error
+from dabi_exp.source.sim.teleop import force_ratio, tracking_error
 
 from .operator import WipeOperator
 from .patches import PATCHES
@@ -35,52 +34,20 @@ class WipeTeleop(WipeRig):
         self.hand_inertia = 2 * self.params.nominal_inertia / np.maximum(self.params.kf, 0.05)
 
     def run(self, patch_name: str, seed: int, render: bool = True) -> tuple[Episode, dict[str, bool]]:
-        cfg, prm, sc, dt = self.cfg, self.params, self.scene, self.dt
+        cfg, sc, dt = self.cfg, self.scene, self.dt
         placement, th0 = self.place_patch(patch_name, seed)
         op = WipeOperator(cfg.operator, placement.patch_xy, placement.patch_yaw, PATCHES[patch_name].size,
                           np.random.default_rng([u64(seed), 11]), self.hand_inertia, dt, HOME_XYZ, self.grip)
-        leader = LeaderModel(cfg.control.leader.inertia, cfg.control.leader.damping, K.LOWER, K.UPPER, th0, dt)
-        q6, _ = sc.read()
-        grav = sc.gravity(q6)
-        enc = prm.encoder_counts
-        obs_f = JointObserver(prm, encoder(sc.to_channels(q6), enc))
-        obs_l = JointObserver(prm, encoder(leader.theta, enc))
-        obs_f.reset_bias(grav, grav)
-        obs_l.reset_bias(np.zeros(5), np.zeros(5))
-        cmd_f, cmd_l = grav.copy(), np.zeros(5)
         n = self.frame_aligned_ticks(op.duration)
-        L = np.empty((n, 15), np.float32)
-        F = np.empty((n, 15), np.float32)
         force = np.zeros(n, np.float32)
-        schedules = {c: self.camera_timing.schedule(n, seed, ci) for ci, c in enumerate(CAMERA_NAMES)}
-        frames = {c: np.empty((len(schedules[c].t), sc.h, sc.w, 3), np.uint8) for c in CAMERA_NAMES} \
-            if render else {}
-        render_at = {c: _frames_by_tick(schedules[c].content_tick) for c in CAMERA_NAMES} if render else {}
         tracker = StageTracker(self.thresholds, sc.force_band)
-        lim = prm.torque_limit
-        for k in range(n):
-            t = k * dt
-            q6, v6 = sc.read()
-            th_f = encoder(sc.to_channels(q6), enc)
-            th_l = encoder(leader.theta, enc)
-            obs_f.update(th_f, cmd_f, sc.gravity(q6))
-            obs_l.update(th_l, cmd_l, leader.b * obs_l.omega)
-            L[k, :5], L[k, 5:10], L[k, 10:] = th_l, obs_l.omega, obs_l.tau_res
-            F[k, :5], F[k, 5:10], F[k, 10:] = th_f, obs_f.omega, obs_f.tau_res
+
+        def log_force(k: int) -> None:
             force[k] = sc.force
-            for c, due in render_at.items():
-                span = due.get(k)
-                if span is not None:
-                    frames[c][span[0]:span[1]] = sc.render(c)
-            if k % self.ratio == 0:
-                tracker.observe(sc.snapshot(), t)
-            ref_l, ref_f = bilateral_refs(prm, th_l, obs_l.omega, obs_l.tau_res, th_f, obs_f.omega, obs_f.tau_res)
-            cmd_l = np.clip(ref_l + obs_l.tau_dis, -lim, lim)
-            cmd_f = np.clip(ref_f + obs_f.tau_dis, -lim, lim)
-            leader.step(cmd_l, op.hand(t, leader.theta, leader.omega, obs_l.tau_res))
-            sc.apply(cmd_f, q6, v6)
-            sc.step()
-            sc.wipe()
+
+        rec = record_bilateral(self, th0, op.hand, n, seed, CAMERA_NAMES, render, on_tick=log_force,
+                               on_frame=lambda t: tracker.observe(sc.snapshot(), t), after_step=sc.wipe)
+        L, F, schedules, frames = rec.leader, rec.follower, rec.schedules, rec.frames
         flags = tracker.observe(sc.snapshot(), (n - 1) * dt)
         robot_t = np.arange(n, dtype=np.float64) / float(cfg.robot_hz)
         pressed = force > float(self.thresholds.touch_force)

@@ -73,24 +73,11 @@ class WipeScene(Scene):
                               physicsClientId=c)
         for j in range(-1, 6):
             p.changeDynamics(self.arm, j, lateralFriction=0.5, physicsClientId=c)
-        self.joints = list(A.ARM_JOINTS + A.FINGER_JOINTS)
-        for j, q in zip(A.ARM_JOINTS, arm_q0[:4]):
-            p.resetJointState(self.arm, j, float(q), physicsClientId=c)
-        for j in A.FINGER_JOINTS:
-            p.resetJointState(self.arm, j, float(arm_q0[4]), physicsClientId=c)
-        p.setJointMotorControlArray(self.arm, self.joints, p.VELOCITY_CONTROL, forces=[0.0] * 6,
-                                    physicsClientId=c)
+        self._pose_arm(arm_q0)
         self._zeros6 = [0.0] * 6
         self._build_eraser()
         self._build_marks(patch_name, patch_xy, yaw)
-        self._table_rgb = None
-        if bool(cfg.get("table_as_background", True)):  # as Scene.build: the flat table as background colour
-            img, _ = self._raw("overhead")
-            p.changeVisualShape(self.table, -1, rgbaColor=[1, 1, 1, 0], physicsClientId=c)
-            _, depth2 = self._raw("overhead")
-            bg = depth2 >= 1.0 - 1e-7
-            self._table_rgb = np.median(img[bg], axis=0).astype(np.uint8) if bg.any() else \
-                np.array([171, 133, 90], np.uint8)
+        self._table_as_background()
 
     def _build_eraser(self) -> None:
         c = self.client
