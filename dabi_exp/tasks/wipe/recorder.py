@@ -4,16 +4,14 @@ cameras on the source's camera clock, into the same dataset format as every reco
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
-from dabi_exp.formats.recording import CameraStream, Episode, save_episode, write_dataset_info
+from dabi_exp.formats.recording import CameraStream, Episode
 from dabi_exp.source.sim.bilateral_loop import n_frames_due, record_bilateral
 from dabi_exp.source.sim.placement import u64
-from dabi_exp.source.sim.recorder import SimRecordingError, demo_seed
+from dabi_exp.source.sim.recorder import record_demo_dataset
 from dabi_exp.source.sim.teleop import force_ratio, tracking_error
 
 from .operator import WipeOperator
@@ -21,9 +19,6 @@ from .patches import PATCHES
 from .rig import HOME_XYZ, WipeRig
 from .scene import CAMERA_NAMES
 from .stages import STAGES, StageTracker
-
-log = logging.getLogger(__name__)
-
 
 class WipeTeleop(WipeRig):
     """One pybullet client; ``run(patch, seed)`` records one demo and returns it as an Episode
@@ -76,42 +71,16 @@ class WipeTeleop(WipeRig):
 
 
 def record_wipe_dataset(source_cfg, root: Path, progress: bool = True) -> list[Path]:
-    """Write ``dataset.yaml`` and ``episode_%04d`` for every patch x demo into ``root``; a demo
-    that misses a stage is re-recorded with the next attempt's seed, up to ``source.max_attempts``."""
+    """The wipe task's recorder (``task.sim.recorder``): every patch x demo, as the sim's shared
+    :func:`record_demo_dataset` records them (a demo that misses a stage is re-recorded with the
+    next attempt's seed, up to ``source.max_attempts``)."""
     rig = WipeTeleop(source_cfg)
-    cfg = rig.cfg
-    root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
-    hz = float(cfg.camera_hz)
-    write_dataset_info(root, robot_hz=float(cfg.robot_hz), cameras={c: hz for c in CAMERA_NAMES},
-                       task="wipe", source="sim", simulator="pybullet",
-                       image={"height": int(cfg.image.height), "width": int(cfg.image.width)})
-    patches = list(cfg.objects)
-    n_demos = int(cfg.demos_per_object)
-    paths: list[Path] = []
-    bar = tqdm(total=len(patches) * n_demos, desc="recording wipe demos", disable=not progress, unit="demo")
-    try:
-        for name in patches:
-            index = list(PATCHES).index(name)  # stable whatever `objects` lists
-            for di in range(n_demos):
-                for attempt in range(int(cfg.max_attempts)):
-                    seed = demo_seed(cfg.seed, index, di, attempt)
-                    episode, flags = rig.run(name, seed, render=True)
-                    if all(flags.values()):
-                        break
-                    missed = next(s for s in STAGES if not flags[s])
-                    log.warning(f"wipe demo {name} #{di} (seed {seed}) missed stage '{missed}' "
-                                f"(wiped {episode.meta['wiped_share']:.0%}); discarded, retrying with the next seed")
-                else:
-                    raise SimRecordingError(
-                        f"scripted wipe operator failed {cfg.max_attempts} attempts for patch {name!r} demo {di} "
-                        f"(source.seed={cfg.seed}); raise source.max_attempts or check the scene")
-                episode.meta.update({"attempt": attempt, "demo_index": di})
-                path = root / f"episode_{len(paths):04d}"
-                save_episode(episode, path, image_format=str(cfg.get("image_format", "png")))
-                paths.append(path)
-                bar.update(1)
-    finally:
-        bar.close()
-        rig.close()
-    return paths
+
+    def attempt_demo(name: str, seed: int, demo_index: int, attempt: int):
+        episode, flags = rig.run(name, seed, render=True)
+        missed = None if all(flags.values()) else \
+            f"missed stage '{next(s for s in STAGES if not flags[s])}' (wiped {episode.meta['wiped_share']:.0%})"
+        episode.meta.update({"attempt": attempt, "demo_index": demo_index})
+        return episode, missed
+
+    return record_demo_dataset(rig, rig.cfg, root, "wipe", PATCHES, attempt_demo, "wipe demo", progress)
