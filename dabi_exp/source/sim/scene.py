@@ -46,13 +46,7 @@ class Scene:
         if cabinet_xy is None:
             cabinet_xy = (float(cfg.cabinet_x), float(cfg.get("cabinet_y", 0.0)))
         self.geom = A.CabinetGeometry(front_x=float(cabinet_xy[0]), center_y=float(cabinet_xy[1]))
-        p.resetSimulation(physicsClientId=c)
-        p.setGravity(0, 0, -9.81, physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=int(cfg.solver_iterations),
-                                    deterministicOverlappingPairs=1, physicsClientId=c)
-        self.table = A.create_table(c, float(cfg.table_friction))
-        self.arm = p.loadURDF(self.urdf, [0, 0, 0], useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
-                              physicsClientId=c)
+        self._new_world()
         self.cabinet = A.create_cabinet(c, self.geom, float(cfg.drawer_mass), float(cfg.drawer_surface_friction))
         # Drawer runners: a velocity motor at zero speed with a small force is Coulomb friction.
         p.setJointMotorControl2(self.cabinet, 0, p.VELOCITY_CONTROL, targetVelocity=0,
@@ -69,6 +63,17 @@ class Scene:
         self.object = A.create_object(c, object_name, [object_xy[0], object_xy[1], hz + 0.0005], yaw)
         self._zeros6 = [0.0] * 6
         self._table_as_background()
+
+    def _new_world(self) -> None:
+        """An empty world with this scene's physics settings, the table and the arm (unposed)."""
+        c, cfg = self.client, self.cfg
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=int(cfg.solver_iterations),
+                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        self.table = A.create_table(c, float(cfg.table_friction))
+        self.arm = p.loadURDF(self.urdf, [0, 0, 0], useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
+                              physicsClientId=c)
 
     def _pose_arm(self, arm_q0) -> None:
         """The arm at ``arm_q0`` (4 arm angles, the finger opening), actuated by torque only."""

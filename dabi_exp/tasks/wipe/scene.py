@@ -63,14 +63,8 @@ class WipeScene(Scene):
         self.patch_name: str | None = None
 
     def build(self, patch_name: str, patch_xy, yaw: float, arm_q0: np.ndarray) -> None:
-        c, cfg = self.client, self.cfg
-        p.resetSimulation(physicsClientId=c)
-        p.setGravity(0, 0, -9.81, physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=int(cfg.solver_iterations),
-                                    deterministicOverlappingPairs=1, physicsClientId=c)
-        self.table = A.create_table(c, float(cfg.table_friction))
-        self.arm = p.loadURDF(self.urdf, [0, 0, 0], useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
-                              physicsClientId=c)
+        c = self.client
+        self._new_world()
         for j in range(-1, 6):
             p.changeDynamics(self.arm, j, lateralFriction=0.5, physicsClientId=c)
         self._pose_arm(arm_q0)
