@@ -23,6 +23,11 @@ camera:
   latency_s: 0.03  # s: a frame shows the scene this long before its timestamp (USB cameras: 20-100 ms)
   jitter_s: 0.002  # s: +- uniform noise on each timestamp (host stamping); below half a period
   drop_prob: 0.0  # chance that a frame is missing from the stream (index methods refuse drops)
+  # Two more clock faults, off unless set (add them with +source.camera.<key>=...; leaving them out
+  # keeps this config's hash and its demos): capture_jitter_s (s, +- uniform shift of the exposure
+  # itself, so of what a frame shows and its stamp together; with jitter_s below half a period)
+  # and actual_hz (the rate the camera really runs at on the robot clock, e.g. 99.8 for a nominal
+  # 100 Hz camera: its frames slide off the slots index pairing counts on). docs/design.md §5.
 
 control:
   # Channels: joint1..joint4 (rad, N m) and the gripper (one finger's travel: m, N).

@@ -40,10 +40,6 @@ class BilateralRecording:
     frames: dict[str, np.ndarray]  # camera -> uint8[F, H, W, 3]; empty when not rendered
 
 
-def n_frames_due(n_ticks: int, ratio: int) -> int:
-    return (int(n_ticks) - 1) // int(ratio) + 1
-
-
 def frames_by_tick(content_tick: np.ndarray) -> dict[int, tuple[int, int]]:
     """tick -> [first, end) of the kept frames that show that tick's scene."""
     ticks, first = np.unique(content_tick, return_index=True)

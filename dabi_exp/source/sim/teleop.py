@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .bilateral_loop import n_frames_due, record_bilateral
+from .bilateral_loop import record_bilateral
 from .operator import ScriptedOperator
 from .rig import HOME_GRIP, HOME_XYZ, SimRig, u64
 from .scene import CAMERA_NAMES
@@ -83,13 +83,9 @@ class Teleop(SimRig):
         # same real number, so with an ideal camera robot_t[ratio * i] == frame_t[i] exactly.
         robot_t = np.arange(n, dtype=np.float64) / float(cfg.robot_hz)
         frame_t = {c: schedules[c].t for c in CAMERA_NAMES}
-        timing = self.camera_timing
         info = {"tracking_error_rad": tracking_error(L, F), "force_ratio": force_ratio(L, F),
                 **placement.as_meta(), "duration_s": float(robot_t[-1]),
-                "camera_timing": {"latency_s": timing.latency_s, "jitter_s": timing.jitter_s,
-                                  "drop_prob": timing.drop_prob,
-                                  "dropped": {c: int(n_frames_due(n, self.ratio) - len(frame_t[c]))
-                                              for c in CAMERA_NAMES}}}
+                "camera_timing": self.camera_timing.meta(n, schedules)}
         if op is not None:
             info["operator_speed"] = round(float(op.speed), 4)
             info["operator_pauses"] = sum(kind == "pause" for kind, *_ in op.segments)

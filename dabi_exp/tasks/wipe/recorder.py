@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from dabi_exp.formats.recording import CameraStream, Episode
-from dabi_exp.source.sim.bilateral_loop import n_frames_due, record_bilateral
+from dabi_exp.source.sim.bilateral_loop import record_bilateral
 from dabi_exp.source.sim.placement import u64
 from dabi_exp.source.sim.recorder import record_demo_dataset
 from dabi_exp.source.sim.teleop import force_ratio, tracking_error
@@ -47,7 +47,6 @@ class WipeTeleop(WipeRig):
         robot_t = np.arange(n, dtype=np.float64) / float(cfg.robot_hz)
         pressed = force > float(self.thresholds.touch_force)
         lo, hi = sc.force_band
-        timing = self.camera_timing
         meta = {
             "object": patch_name, "source": "sim", "seed": int(seed), "operator": "scripted wipe",
             "stages": {s: bool(flags[s]) for s in STAGES},
@@ -61,10 +60,7 @@ class WipeTeleop(WipeRig):
                                                               if pressed.any() else (0.0, 0.0))],
             "tracking_error_rad": tracking_error(L, F), "force_ratio": force_ratio(L, F),
             "duration_s": float(robot_t[-1]),
-            "camera_timing": {"latency_s": timing.latency_s, "jitter_s": timing.jitter_s,
-                              "drop_prob": timing.drop_prob,
-                              "dropped": {c: int(n_frames_due(n, self.ratio) - len(schedules[c].t))
-                                          for c in CAMERA_NAMES}},
+            "camera_timing": self.camera_timing.meta(n, schedules),
         }
         cams = {c: CameraStream(schedules[c].t, frames[c]) for c in CAMERA_NAMES} if render else {}
         return Episode(robot_t, L, F, cams, meta), flags
