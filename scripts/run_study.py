@@ -22,6 +22,11 @@ each part's wall and CPU time is a row of cost.csv, and a seed's cost is the sum
 
 (A method list in ``--set`` is quoted inside the override, or Hydra sweeps over it.)
 
+A checkout with uncommitted changes is refused before any job runs, and a job whose results name
+uncommitted code is never archived (``dabi_exp.report.archive``): every archived job names the
+commit it ran. A job cut off mid-run is resumed bit-exactly by the rerun (exact resume) or, when
+its checkpoint is gone, trained again from scratch; it is archived only once it has finished.
+
 CPU seconds are those of the sweep's processes (``getrusage(RUSAGE_CHILDREN)``), so they count
 every job's work whatever ran in parallel.
 """
@@ -41,8 +46,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dabi_exp.util.atomic_io import atomic_write_text  # noqa: E402
 from dabi_exp.report.archive import archive_jobs, restore_jobs  # noqa: E402
+from dabi_exp.run import provenance  # noqa: E402
+from dabi_exp.util.atomic_io import atomic_write_text  # noqa: E402
 
 COST_FIELDS = ["seed", "part", "jobs", "tabled", "wall_s", "cpu_s", "returncode", "finished_utc", "overrides"]
 WHOLE = "all"  # the part name of a run of the seed's whole sweep
@@ -124,6 +130,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--methods", nargs="+", default=None,
                     help="run only these first methods of the sweep (a part of each seed)")
     args = ap.parse_args(argv)
+    version = provenance.code_version()
+    if version.endswith("-dirty"):  # refused before any job, not after hours of them
+        raise SystemExit(f"run_study: this checkout has uncommitted changes ({version}); the study archives "
+                         f"only jobs whose code is a commit. Commit first, or run from a clean worktree "
+                         f"(git worktree add ../study-run HEAD)")
     name = args.name or args.protocol
     study = args.out / name
     runs = study / "runs"

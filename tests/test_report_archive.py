@@ -84,3 +84,30 @@ def test_restore_puts_finished_jobs_back_into_a_fresh_sweep_dir(tmp_path):
 def test_restore_refuses_a_missing_archive(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such archive"):
         restore_jobs(tmp_path / "nowhere", tmp_path / "sweep")
+
+
+def _set_code_version(job, version, training=None):
+    import json
+
+    f = job / "eval" / "results.json"
+    data = json.loads(f.read_text())
+    data["provenance"] = {"code_version": "0.1.0+git.abc1234",
+                          "training": {"code_version": training or "0.1.0+git.abc1234"}}
+    data["provenance"]["code_version"] = version
+    f.write_text(json.dumps(data))
+
+
+def test_a_job_that_ran_uncommitted_code_is_not_archived(tmp_path):
+    from dabi_exp.report.archive import DirtyJobError
+
+    sweep = _sweep(tmp_path)
+    _set_code_version(sweep / "downsample_s0_0", "0.1.0+git.abc1234")
+    _set_code_version(sweep / "dabi_s0_1", "0.1.0+git.abc1234", training="0.1.0+git.abc1234-dirty")
+    with pytest.raises(DirtyJobError, match=r"dabi_s0_1: 0.1.0\+git.abc1234-dirty"):
+        archive_jobs(sweep, tmp_path / "archive")
+    assert not (tmp_path / "archive").exists()  # nothing half-archived
+    # committed code everywhere: archived; and scratch work may opt out of the check
+    _set_code_version(sweep / "dabi_s0_1", "0.1.0+git.abc1234")
+    assert len(archive_jobs(sweep, tmp_path / "archive")) == 3
+    _set_code_version(sweep / "dabi_s0_1", "0.1.0+git.abc1234-dirty")
+    assert len(archive_jobs(sweep, tmp_path / "scratch", allow_dirty=True)) == 3

@@ -13,6 +13,14 @@ from test_report_helpers import make_job, results
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "run_study.py"
 
 
+@pytest.fixture(autouse=True)
+def committed_checkout(monkeypatch):
+    """These tests run in whatever checkout holds them; the study sees a committed one."""
+    from dabi_exp.run import provenance
+
+    monkeypatch.setattr(provenance, "code_version", lambda: "0.1.0+git.abc1234")
+
+
 def load_script():
     spec = importlib.util.spec_from_file_location("run_study", SCRIPT)
     module = importlib.util.module_from_spec(spec)
@@ -139,3 +147,15 @@ def test_a_fresh_clone_restores_the_archived_part_so_the_sweep_skips_it(tmp_path
     shutil.rmtree(sweeps)
     rs.main([*args, "--force"])
     assert seen[-1] == []
+
+
+def test_a_checkout_with_uncommitted_changes_is_refused_before_any_job(tmp_path, monkeypatch):
+    from dabi_exp.run import provenance
+
+    rs = load_script()
+    calls = []
+    rs.run_seed = lambda *a: calls.append(a) or (0, 0.0, 0.0)
+    monkeypatch.setattr(provenance, "code_version", lambda: "0.1.0+git.abc1234-dirty")
+    with pytest.raises(SystemExit, match="uncommitted changes"):
+        rs.main(["table2_x", "--seeds", "0", "--out", str(tmp_path / "study"), "--sweeps", str(tmp_path / "s")])
+    assert calls == [] and not (tmp_path / "study").exists()

@@ -9,10 +9,16 @@ the old copy of a job or the new one, never half of it.
 :func:`restore_jobs` goes the other way: it puts the archived records of finished jobs back into a
 sweep dir that lacks them (a fresh clone has no ``outputs/``), so a rerun of the sweep skips those
 jobs (:mod:`dabi_exp.run.run_state`) instead of training them again.
+
+A job whose results name uncommitted code (a ``-dirty`` code version, from ``git describe
+--dirty`` when it started) is refused: its exact code cannot be recovered from the history, so it
+is not evidence. Rerun it from a clean commit (``allow_dirty=True`` archives it anyway, for
+scratch work outside a study).
 """
 
 from __future__ import annotations
 
+import json
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,13 +54,47 @@ def kept_files(job: Path) -> list[Path]:
     return sorted({f for pattern in KEPT for f in job.glob(pattern) if f.is_file()})
 
 
-def archive_jobs(source: Path, dest: Path) -> list[ArchivedJob]:
+class DirtyJobError(RuntimeError):
+    """A job to archive ran uncommitted code; the message names the jobs and their versions."""
+
+
+def job_code_versions(job: Path) -> list[str]:
+    """The code versions a finished job's results name: the evaluation's and its training's,
+    for the final results and every budget-curve step."""
+    versions = []
+    for f in sorted(Path(job).glob("eval/**/results.json")):
+        try:
+            prov = json.loads(f.read_text()).get("provenance") or {}
+        except (OSError, ValueError):
+            continue  # unreadable results: the table app names them, the archive just copies
+        for rec in (prov, prov.get("training") or {}):
+            if isinstance(rec, dict) and rec.get("code_version"):
+                versions.append(str(rec["code_version"]))
+    return versions
+
+
+def check_clean_jobs(jobs: list[Path]) -> None:
+    """Raise :class:`DirtyJobError` when any job ran from a checkout with uncommitted changes."""
+    dirty = [(job, v) for job in jobs for v in sorted(set(job_code_versions(job))) if v.endswith("-dirty")]
+    if dirty:
+        listed = "; ".join(f"{job.name}: {v}" for job, v in dirty[:5]) + (" ..." if len(dirty) > 5 else "")
+        raise DirtyJobError(
+            f"{len(dirty)} job record(s) ran uncommitted code ({listed}), so their exact code cannot be "
+            f"recovered; nothing was archived. Rerun them from a clean commit (a git worktree of it keeps "
+            f"your edits out of the way)")
+
+
+def archive_jobs(source: Path, dest: Path, allow_dirty: bool = False) -> list[ArchivedJob]:
     """Copy the kept files of every job under ``source`` into ``dest/<job name>/`` (a sweep dir)
     or into ``dest`` itself (a run dir), replacing an earlier copy of the same job. Jobs without any kept file
-    are skipped (never started); a job that failed keeps its config, so the table names it."""
+    are skipped (never started); a job that failed keeps its config, so the table names it. A job
+    that ran uncommitted code refuses the whole archive (:class:`DirtyJobError`) unless
+    ``allow_dirty``."""
     source, dest = Path(source), Path(dest)
     if not source.is_dir():
         raise FileNotFoundError(f"{source}: no such sweep or run directory")
+    if not allow_dirty:
+        check_clean_jobs(job_dirs(source))
     out: list[ArchivedJob] = []
     sweep_file = source / "multirun.yaml"  # lets the table name jobs that never started
     if sweep_file.is_file():
