@@ -46,7 +46,8 @@ data:
   val_fraction: 0.2
   split_seed: 1234
   # The validation unit: `episodes` (whole recorded demos, never a frame of a training demo) or
-  # `copies` (ACT fed the augmented copies as episodes: validation holds near-copies of training data).
+  # `copies` (ACT fed the augmented copies as episodes: validation holds near-copies of training data,
+  # or, for one copy per demo as downsample, whole demos training never sees).
   split: episodes
   # What one epoch draws: `frames` (every episode x copy x frame) or `episodes` (ACT's
   # EpisodicDataset: one random frame per episode x copy, last partial batch kept).

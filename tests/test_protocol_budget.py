@@ -100,6 +100,12 @@ def test_split_over_copies_holds_out_copies_not_demos(five_demos):
     down = dm_for(five_demos, Downsample(), val_fraction=0.2)
     down.setup()
     assert len({tuple(r[:2]) for r in down.train_dataset.index}) == 4
+    # one copy per demo: the copy split holds a whole demo out, and the record says so
+    assert down.coverage == {"demos": 5, "demos_trained": 4, "demos_held_out": 1}
+    assert dm.coverage["demos"] == 5 and dm.coverage["demos_trained"] + dm.coverage["demos_held_out"] == 5
+    by_demo = dm_for(five_demos, Downsample(), split="episodes", val_fraction=0.4)
+    by_demo.setup()
+    assert by_demo.coverage == {"demos": 5, "demos_trained": 3, "demos_held_out": 2}
     with pytest.raises(ValueError, match="data.split"):
         dm_for(five_demos, Dabi(), split="frames")
     with pytest.raises(ValueError, match="data.sampling"):
@@ -176,6 +182,7 @@ def test_checkpoint_rules_are_kept_and_selected(tmp_path, five_demos):
     record = read_training_record(tmp_path)
     assert {"last", "best_val", "step_2", "step_4", "step_6"} <= set(record["checkpoints"])
     assert record["checkpoints"]["best_val"]["step"] in (2, 4, 6)
+    assert record["demo_coverage"]["demos"] == 5  # which demos training saw goes into its record
     for s in (2, 4, 6):
         assert torch.load(tmp_path / "checkpoints" / f"step_{s}.ckpt", weights_only=False)["global_step"] == s
     primary, curve = TrainingProtocol.from_cfg(cfg).select(record)

@@ -2,7 +2,7 @@
 
 import json
 
-from dabi_exp.evaluation.checkpoints import SELECTION_NOTES, protocol_fields
+from dabi_exp.evaluation.checkpoints import SELECTION_NOTES, protocol_fields, selection_note
 from dabi_exp.policy.checkpoint_rule import Selected
 from dabi_exp.report import collect
 from dabi_exp.report.render import format_latex, format_markdown
@@ -37,3 +37,18 @@ def test_best_val_on_copies_is_named_in_the_table_caption(tmp_path):
     clean.mkdir()
     write_run(clean, "dabi", 0, last)
     assert "Checkpoint selection" not in format_markdown(collect([clean]))
+
+
+def test_a_copy_split_that_held_out_whole_demos_says_the_run_differs_in_data(tmp_path):
+    # downsample under table2_act: one copy per demo, so the 80/20 split over copies holds out 8 of 40 demos
+    record = {"optimizer_steps": 40, "checkpoint_rule": "best_val", "budget": {}, "epochs_run": 8,
+              "demo_coverage": {"demos": 40, "demos_trained": 32, "demos_held_out": 8}}
+    fields = protocol_fields(record, Selected("best_val", tmp_path / "b.ckpt", 20, 0.5), False, "copies")
+    note = fields["checkpoint_selection_note"]
+    assert note.startswith(SELECTION_NOTES["copies"]) and "trained on 32 of them" in note
+    assert "8 of its 40 demonstrations" in note and fields["training"]["demo_coverage"]["demos_trained"] == 32
+    # a many-copy method that kept every demo in training gets the plain note
+    kept_all = {"demos": 40, "demos_trained": 40, "demos_held_out": 0}
+    assert selection_note("copies", kept_all) == SELECTION_NOTES["copies"]
+    assert selection_note("episodes", {"demos": 40, "demos_trained": 32, "demos_held_out": 8}) == \
+        SELECTION_NOTES["episodes"]

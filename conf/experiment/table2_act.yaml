@@ -3,8 +3,10 @@
 # fed to it as demonstrations: copies as episodes (data.split=copies, 80/20 over all copies),
 # ACT's EpisodicDataset (one random frame per copy per epoch, last partial batch kept), a budget in
 # epochs (so 10 copies get ~10x the optimizer steps of one), and the best-validation checkpoint.
-# CAVEAT, in every table of it: best_val selects on validation copies that are time-shifted
-# near-copies of the training copies (the same 40 demonstrations), not on held-out demonstrations.
+# CAVEAT, in every table of it: the split is over copies. For the 10-copy methods best_val selects
+# on time-shifted near-copies of training copies (the same 40 demonstrations); for downsample (one
+# copy per demo) it holds out 8 whole demos, so downsample trains on 32 of the 40 (the results'
+# training.demo_coverage and the table caption say so).
 #   python -m dabi_exp.train -m experiment=table2_act seed=0,1,2,3,4,5
 # Sizes and their cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: seed 0 took 94 min and
 # 2.88 CPU h end to end, docs/results/study/table2_act/cost.csv).

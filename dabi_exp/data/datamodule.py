@@ -13,7 +13,7 @@ from torch.utils.data import DataLoader
 from dabi_exp.augment import Augmenter
 from dabi_exp.data.augmented_dataset import AugmentedDataset, BatchGatherDataset, collate_gathered
 from dabi_exp.data.sampling import EpisodicSampler, check_sampling, items_per_epoch, steps_per_epoch
-from dabi_exp.data.split import check_split, split_copies, split_units
+from dabi_exp.data.split import check_split, demo_coverage, split_copies, split_units
 from dabi_exp.formats.recording import Episode
 
 log = logging.getLogger(__name__)
@@ -60,6 +60,7 @@ class DabiDataModule(L.LightningDataModule):
         self.train_dataset: AugmentedDataset | None = None
         self.val_dataset: AugmentedDataset | None = None
         self.stats: dict[str, np.ndarray] | None = None
+        self.coverage: dict | None = None  # demos trained / held out whole (data/split.py)
 
     def setup(self, stage: str | None = None) -> None:
         if self.train_dataset is not None:
@@ -69,6 +70,7 @@ class DabiDataModule(L.LightningDataModule):
             return
         self.train_dataset = AugmentedDataset([self.episodes[i] for i in self.train_idx],
                                               self.augmenter, self.chunk_size, label_keys=self.label_keys)
+        self.coverage = demo_coverage(len(self.episodes), self.train_idx)
         if self.val_idx:
             self.val_dataset = AugmentedDataset([self.episodes[i] for i in self.val_idx],
                                                 self.augmenter, self.chunk_size,
@@ -87,6 +89,7 @@ class DabiDataModule(L.LightningDataModule):
         train, val = split_copies(every.copies_per_episode, self.val_fraction, self.split_seed)
         self.train_dataset = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size, keep_copies=train,
                                               label_keys=self.label_keys)
+        self.coverage = demo_coverage(len(self.episodes), (e for e, _ in train))
         if val:
             self.val_dataset = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size,
                                                 camera_names=self.train_dataset.camera_names, keep_copies=val,

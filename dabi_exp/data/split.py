@@ -2,8 +2,10 @@
 
 ``episodes`` (the default) holds out whole demonstrations: validation never sees a frame of a
 training demo. ``copies`` is what ACT's code does when the augmented copies are fed to it as
-episodes (the paper's likely protocol): the split is over (episode, copy), so validation copies are
-time-shifted near-copies of training ones, and a best-val checkpoint selects on training data.
+episodes (the paper's likely protocol): the split is over (episode, copy), so for a many-copy method
+validation copies are time-shifted near-copies of training ones, and a best-val checkpoint selects
+on training data; for a one-copy method (downsample) it holds out whole demos, which training then
+never sees (:func:`demo_coverage` counts them for the training record).
 """
 
 from __future__ import annotations
@@ -45,3 +47,12 @@ def split_copies(copies_per_episode: list[int], val_fraction: float,
     units = [(e, c) for e, n in enumerate(copies_per_episode) for c in range(n)]
     train, val = split_units(len(units), val_fraction, seed)
     return {units[i] for i in train}, {units[i] for i in val}
+
+
+def demo_coverage(n_demos: int, trained_demos) -> dict:
+    """How many of the recorded demonstrations training saw at all, and how many it never saw
+    (held out whole: every copy in validation). With ``copies`` a method with one copy per demo
+    (downsample) has whole demos held out, a 10-copy method almost none: the two then differ in
+    data, not only in what the selection saw; a table of them must say so."""
+    trained = len(set(int(e) for e in trained_demos))
+    return {"demos": int(n_demos), "demos_trained": trained, "demos_held_out": int(n_demos) - trained}

@@ -53,8 +53,22 @@ def protocol_fields(record: dict, selected: Selected, curve: bool, split: str = 
     if selected.val_loss is not None:
         fields["checkpoint_val_loss"] = selected.val_loss
     if selected.rule == "best_val":  # tables must say what the selection saw (report caption)
-        fields["checkpoint_selection_note"] = SELECTION_NOTES[split]
+        fields["checkpoint_selection_note"] = selection_note(split, record.get("demo_coverage"))
+    if record.get("demo_coverage"):
+        fields["training"]["demo_coverage"] = record["demo_coverage"]
     return fields
+
+
+def selection_note(split: str, coverage: dict | None) -> str:
+    """What a best-val selection saw. With ``copies`` it is near-copies of the training data, except
+    where the split held out whole demos (one copy each, as downsample): then it saw held-out demos,
+    and the policy trained on fewer demos than a many-copy method did; the note says both."""
+    note = SELECTION_NOTES[split]
+    if split == "copies" and coverage and coverage.get("demos_held_out"):
+        note = (f"{note}; for this run {coverage['demos_held_out']} of its {coverage['demos']} demonstrations "
+                f"had every copy held out, so it trained on {coverage['demos_trained']} of them (whole "
+                f"demonstrations held out, unlike a many-copy method): it differs in data, not only in selection")
+    return note
 
 
 @dataclass(frozen=True)

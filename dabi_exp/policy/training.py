@@ -247,5 +247,8 @@ def train_policy(plan: TrainingPlan | DictConfig, datamodule, run_dir: Path, res
     if not (resume_from == last and trainer.global_step == start_step):
         trainer.save_checkpoint(str(last), weights_only=False)  # full state: resumable
     if trainer.is_global_zero:
-        write_training_record(run_dir, protocol.record(trainer, budget, callbacks, last))
+        record = protocol.record(trainer, budget, callbacks, last)
+        if getattr(datamodule, "coverage", None):  # which demos training saw (a user's datamodule may not say)
+            record["demo_coverage"] = dict(datamodule.coverage)
+        write_training_record(run_dir, record)
     return last
