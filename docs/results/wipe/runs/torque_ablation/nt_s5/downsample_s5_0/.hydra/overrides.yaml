@@ -1,0 +1,4 @@
+- experiment=wipe_see
+- seed=5
+- model.state_channels=[angle,velocity]
+- method=downsample_no_torque

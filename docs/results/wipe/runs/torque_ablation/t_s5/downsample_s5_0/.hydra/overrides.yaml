@@ -1,0 +1,2 @@
+- experiment=wipe_see
+- seed=5
