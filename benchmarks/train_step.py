@@ -2,7 +2,8 @@
 
 Trains through the real path (Lightning Trainer, DabiDataModule over synthetic recordings, DABI
 augmentation) at ``table2_quick``'s shapes (bi_act_small, 2 cameras x 48x64, chunk 50, batch 8) or
-``--shapes paper`` (bi_act: ResNet-18, hidden 512, chunk 100, at 96x128). Variants run in
+``--shapes paper`` (bi_act: ResNet-18, hidden 512, chunk 100, at 96x128) or ``--shapes seeing``
+(``calibrate_see``'s bi_act_seeing at 48x64, chunk 50, without its placement head). Variants run in
 alternating blocks (``--repeats``), and each variant's median step CPU time (``time.thread_time``
 of the main thread, pinned to ``--threads``) is compared with the first variant's:
 
@@ -10,7 +11,10 @@ of the main thread, pinned to ``--threads``) is compared with the first variant'
 - ``default``: this checkout's defaults (batched gather);
 - ``fused_optimizer``, ``channels_last``, ``bf16-mixed``, ``compile`` (``--compile``): the
   trainer options, each alone (each changes the rounding, so none is on by default);
-- ``all``: every option but bf16 and compile together.
+- ``all``: every option but bf16 and compile together;
+- combinations by name: a variant whose name holds ``fused``, ``bf16-mixed`` or ``dropout0``
+  (``model.dropout=0``, a model setting rather than a speed option) turns each on, e.g.
+  ``--shapes seeing --variants fused fused+dropout0 fused+bf16-mixed fused+dropout0+bf16-mixed``.
 
 It also prints the step's matmul/conv FLOPs (torch's FlopCounterMode), the achieved GFLOP/s, and
 this machine's measured fp32 and bf16 matmul GFLOP/s on the same threads: how far from the
@@ -38,6 +42,9 @@ from dabi_exp.source.synthetic import synthetic_episode
 SHAPES = {
     "quick": {"image": (48, 64), "model": "bi_act_small", "chunk": 50},
     "paper": {"image": (96, 128), "model": "bi_act", "chunk": 100},
+    # calibrate_see's policy; its placement head is left off (synthetic demos carry no placement
+    # labels), a linear layer on the pooled keypoints, so the step is timed without it
+    "seeing": {"image": (48, 64), "model": "bi_act_seeing", "chunk": 50, "no_aux": True},
 }
 
 
@@ -55,15 +62,16 @@ class StepCPU(pl.Callback):
 
 
 def model_cfg(shapes: dict) -> dict:
-    from pathlib import Path
-
     from omegaconf import OmegaConf
 
-    root = Path(__file__).resolve().parents[1]
-    conf = next(p for p in (root / "dabi_exp" / "conf", root / "conf") if (p / "model").is_dir())
-    cfg = OmegaConf.to_container(OmegaConf.load(conf / "model" / f"{shapes['model']}.yaml"), resolve=True)
+    from dabi_exp.util.config_dir import compose_config
+
+    # composed, not read as a file: a model YAML may extend another through its defaults list
+    cfg = OmegaConf.to_container(compose_config(overrides=[f"model={shapes['model']}"]).model, resolve=True)
     cfg["chunk_size"] = shapes["chunk"]
     cfg["backbone"]["weights"] = None
+    if shapes.get("no_aux"):
+        cfg["aux_targets"], cfg["aux_weight"] = [], 0.0
     return cfg
 
 
@@ -81,15 +89,17 @@ def run_variant(name: str, cfg: dict, dm, steps: int, warmup: int) -> list[float
     from torch.utils.data import DataLoader
 
     pl.seed_everything(0, verbose=False)
+    if "dropout0" in name:
+        cfg = {**cfg, "dropout": 0.0}
     module = BiActLightningModule(cfg, dm.camera_names, dm.image_shape, stats=dm.stats)
-    options = {"fused_optimizer": name in ("fused_optimizer", "all"),
+    options = {"fused_optimizer": "fused" in name or name == "all",
                "channels_last": name in ("channels_last", "all"), "compile": name == "compile"}
     apply_speed_options(module, options)
     loader = DataLoader(dm.train_dataset, batch_size=8, shuffle=True) if name == "per-item loader" \
         else dm.train_dataloader()
     timer = StepCPU(warmup)
     trainer = pl.Trainer(accelerator="cpu", devices=1, max_steps=steps + warmup + 1, logger=False,
-                         precision="bf16-mixed" if name == "bf16-mixed" else "32-true",
+                         precision="bf16-mixed" if "bf16-mixed" in name else "32-true",
                          enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False,
                          gradient_clip_val=10.0, limit_val_batches=0, callbacks=[timer])
     trainer.fit(module, train_dataloaders=loader)
