@@ -1,0 +1,7 @@
+- experiment=calibrate_see
+- seed=0
+- eval.curve_steps=[]
+- source.scene.gripper_cam_mount=[0.07,0.0,0.03]
+- source.scene.gripper_cam_tilt_deg=20.0
+- model.dropout=0.0
+- trainer.max_steps=16000
