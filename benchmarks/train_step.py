@@ -20,7 +20,8 @@ It also prints the step's matmul/conv FLOPs (torch's FlopCounterMode), the achie
 this machine's measured fp32 and bf16 matmul GFLOP/s on the same threads: how far from the
 arithmetic limit a step is.
 
-    python benchmarks/train_step.py [--threads 1] [--steps 40] [--repeats 2] [--shapes quick|paper] [--compile]
+    python benchmarks/train_step.py [--threads 1] [--steps 40] [--repeats 2] [--shapes quick|paper|seeing]
+        [--image H W] [--variants ...] [--compile]
 """
 
 from __future__ import annotations
@@ -136,11 +137,17 @@ def main() -> None:
     ap.add_argument("--shapes", choices=sorted(SHAPES), default="quick")
     ap.add_argument("--compile", action="store_true", help="also time torch.compile (slow to compile)")
     ap.add_argument("--variants", nargs="*", default=None)
+    ap.add_argument("--image", nargs=2, type=int, default=None, metavar=("H", "W"),
+                    help="camera image size instead of the shapes' own (e.g. 96 128)")
     args = ap.parse_args()
     warnings.filterwarnings("ignore")
     logging.getLogger("lightning.pytorch").setLevel(logging.ERROR)
     torch.set_num_threads(args.threads)
-    shapes = SHAPES[args.shapes]
+    shapes = dict(SHAPES[args.shapes])
+    if args.image:
+        if min(args.image) < 16:
+            ap.error(f"--image {args.image[0]} {args.image[1]}: both sides must be at least 16 px")
+        shapes["image"] = tuple(args.image)
     cfg, dm = model_cfg(shapes), make_datamodule(shapes)
     variants = args.variants or (["per-item loader", "default", "fused_optimizer", "channels_last",
                                   "bf16-mixed", "all"] + (["compile"] if args.compile else []))
