@@ -28,6 +28,11 @@ cache_dir: ${oc.env:DABI_CACHE,${hydra:runtime.cwd}/outputs/cache}
 # torch threads of this job; auto = the machine's cores shared by the launcher's parallel jobs.
 threads: auto
 
+# Processes that record sim demos when a job must generate them (auto = every core this job may
+# use: the other jobs of a sweep wait for the recording anyway). The demos are the same for any
+# count; 1 records in the job's own process.
+record_workers: auto
+
 # Lightning loggers beside the contract metrics.csv (always written): csv, tensorboard, wandb
 # (offline), mlflow (file store), or a mapping with _target_; e.g. logger=[csv,tensorboard].
 logger: [csv]

@@ -22,7 +22,8 @@ def record(cfg: DictConfig) -> str:
     from dabi_exp.tasks import Task
 
     task = Task.from_cfg(cfg.task)
-    root = prepare_recordings(cfg.source, cfg.cache_dir, task=task)
+    root = prepare_recordings(cfg.source, cfg.cache_dir, task=task,
+                              workers=cfg.get("record_workers", "auto"))
     episodes = load_dataset(root, progress=True)
     summary = summarize(root, episodes, load_dataset_info(root))
     if source_kind(cfg.source) == "sim":  # can the cameras show the object? (a policy must see it)

@@ -74,6 +74,9 @@ def parse_run(cfg: DictConfig) -> RunPlan:
 
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
+    from dabi_exp.source.parallel_record import resolve_workers
+
+    resolve_workers(cfg.get("record_workers", "auto"), 1)  # a bad value fails before any work
     resume_mode(cfg.get("resume", "auto"))
     kind = source_kind(cfg.source)
     task = Task.from_cfg(cfg.task)
@@ -171,7 +174,8 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"),
                                       parallel_jobs if parallel_jobs is not None else launcher_jobs()))
     write_resolved_config(cfg, run_dir)
-    root = prepare_recordings(cfg.source, cfg.cache_dir, task=parsed.task)
+    root = prepare_recordings(cfg.source, cfg.cache_dir, task=parsed.task,
+                              workers=cfg.get("record_workers", "auto"))
     try:
         episodes = load_dataset(root, progress=True)
     except RecordingError as e:

@@ -22,7 +22,7 @@ log = logging.getLogger(__name__)
 CONFIG_NAME = "config_resolved.yaml"
 # Keys that say how a job runs, not what it computes (never compared).
 # trainer.checkpoint_every_n_steps: resume is bit-exact, so the cadence changes no number.
-RUNTIME_KEYS = ("resume", "threads", "cache_dir", "data.num_workers", "trainer.enable_progress_bar",
+RUNTIME_KEYS = ("resume", "threads", "record_workers", "cache_dir", "data.num_workers", "trainer.enable_progress_bar",
                 "trainer.progress_refresh_rate", "trainer.checkpoint_every_n_steps", "logger")
 # Keys a resumed run may change: train longer, evaluate differently (compared for skipping only).
 RESUMABLE_KEYS = ("trainer.max_steps", "trainer.epochs", "eval")

@@ -60,9 +60,10 @@ def _complete(root: Path, key: str) -> bool:
 
 
 def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: bool = True,
-                       task=None) -> Path:
+                       task=None, workers=1) -> Path:
     """Return the dataset directory for ``source_cfg``, generating sim demos if needed with the
-    task's simulator (``task.sim.recorder``; default task: Put-in-Drawer)."""
+    task's simulator (``task.sim.recorder``; default task: Put-in-Drawer), on ``workers``
+    processes (``auto``: every core this process may use; the demos are the same either way)."""
     kind = source_kind(source_cfg)
     if kind == "real":
         if source_cfg.get("root") in (None, "", "???"):
@@ -96,7 +97,13 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
                 f"{root}: source.root already holds other data (not recordings of this source "
                 f"config, hash {key}); choose an empty directory or remove it")
         with atomic_directory(root) as tmp:  # root, if it exists, is empty (checked above)
-            task.record_demos(source_cfg, tmp, progress=progress)  # the simulator imported only now
+            from dabi_exp.source.parallel_record import record_parallel, resolve_workers
+
+            n = resolve_workers(workers, len(source_cfg.get("objects") or []))
+            if n > 1 and (task.sim or {}).get("recorder"):
+                record_parallel(str(task.sim["recorder"]), source_cfg, tmp, n, progress=progress)
+            else:
+                task.record_demos(source_cfg, tmp, progress=progress)  # the simulator imported only now
             info_path = tmp / "dataset.yaml"
             info = load_dataset_info(tmp)
             info["source_hash"] = key
