@@ -148,3 +148,10 @@ def test_an_ensemble_m_out_of_range_is_named(m):
     OmegaConf.update(eval_cfg, "ensemble_m", m)
     with pytest.raises(ValueError, match=r"eval\.ensemble_m must be a number in \[-1, 1\]"):
         check_eval_cfg(eval_cfg)
+
+
+def test_each_stage_records_when_it_was_first_reached():
+    out = run_trial(ScriptedEnv(), ConstantPolicy(), None, "foam_ball", 0, max_steps=6)
+    # stage k is reached at step at[k]; the env's clock is steps / 100 s
+    assert out.stage_seconds == {"open": 0.03, "pick": 0.05, "move": None, "place": None, "close": None}
+    assert out.as_json()["stage_seconds"] == out.stage_seconds

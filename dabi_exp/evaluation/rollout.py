@@ -36,12 +36,17 @@ class TrialOutcome:
     inference_ms: list[float] = field(default_factory=list)
     wall_seconds: float = 0.0
     error: str | None = None  # "<ExceptionType>: message" when a sim step raised
+    # sim seconds at which each stage was first reached (None: never); how long a trial may go
+    # without progress (eval.stall_seconds) is calibrated from these
+    stage_seconds: dict[str, float | None] | None = None
 
     def as_json(self) -> dict:
         ms = np.asarray(self.inference_ms) if self.inference_ms else np.zeros(1)
         out = {"seed": self.seed, "stages": self.stages, "reason": self.reason, "steps": self.steps,
                "sim_seconds": round(self.sim_seconds, 3), "wall_seconds": round(self.wall_seconds, 3),
                "inference_ms_mean": round(float(ms.mean()), 3)}
+        if self.stage_seconds is not None:
+            out["stage_seconds"] = self.stage_seconds
         if self.error is not None:
             out["error"] = self.error
         return out
@@ -70,6 +75,7 @@ class TrialRun:
     def start(self) -> None:
         self.t_start = time.perf_counter()
         self.stages = {s: False for s in self.stage_order}
+        self.stage_seconds: dict[str, float | None] = {s: None for s in self.stage_order}
         self.inference_ms: list[float] = []
         self.steps, self.reason, self.sim_t, self.error = 0, "time limit", 0.0, None
         self.lower, self.upper = (np.asarray(a, dtype=np.float64) for a in self.env.joint_limits)
@@ -113,6 +119,9 @@ class TrialRun:
         new = make_cumulative(flags, self.stage_order)
         if sum(new.values()) > sum(self.stages.values()):
             self.last_progress = steps
+            for s in self.stage_order:
+                if new[s] and self.stage_seconds[s] is None:
+                    self.stage_seconds[s] = round(self.sim_t, 3)
         self.stages = new
         if self.stages[self.stage_order[-1]]:
             self._end("completed")
@@ -127,7 +136,8 @@ class TrialRun:
     def outcome(self) -> TrialOutcome:
         return TrialOutcome(seed=self.seed, stages=make_cumulative(self.stages, self.stage_order), reason=self.reason,
                             steps=self.steps, sim_seconds=self.sim_t, inference_ms=self.inference_ms,
-                            wall_seconds=time.perf_counter() - self.t_start, error=self.error)
+                            wall_seconds=time.perf_counter() - self.t_start, error=self.error,
+                            stage_seconds=dict(self.stage_seconds))
 
 
 def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: int,
