@@ -71,6 +71,27 @@ def test_footprint_grows_with_the_framed_overhead_camera():
     assert "overhead:" in describe_footprint(b)
 
 
+def test_sim_seeing_records_the_demos_the_wrist_calibration_ran_on():
+    """source=sim_seeing is the calibrated `see_wrist_*` setting: the same source hash, so the
+    same demos and cache entry, as sim_framed with the wrist camera back on the palm."""
+    from hydra import compose, initialize_config_dir
+
+    from dabi_exp.source.prepare import source_hash
+    from dabi_exp.util.config_dir import CONF_DIR
+
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
+        seeing = compose("config", overrides=["source=sim_seeing"])
+        wrist = compose("config", overrides=["source=sim_framed", "source.scene.gripper_cam_mount=[0.07,0.0,0.03]",
+                                             "source.scene.gripper_cam_tilt_deg=20.0"])
+        full = compose("config", overrides=["source=sim_full_seeing"])
+        default = compose("config", overrides=["source=sim"])
+    assert source_hash(seeing.source) == source_hash(wrist.source)
+    assert full.source.scene.overhead_fov == seeing.source.scene.overhead_fov
+    assert list(full.source.scene.gripper_cam_mount) == list(seeing.source.scene.gripper_cam_mount)
+    assert full.source.operator == default.source.operator  # the person-like operator kept
+    assert full.source.scene.cabinet_jitter == default.source.scene.cabinet_jitter
+
+
 def test_probe_app_names_a_checkpoint_that_is_no_run_s(tmp_path):
     from omegaconf import OmegaConf
 
