@@ -33,7 +33,8 @@ def test_experiments_compose(experiment):
     cfg = make_cfg([f"experiment={experiment}"])
     assert cfg.trainer.max_steps > 0 and cfg.eval.trials >= 1
     # every sweep yields the blind-replay floor beside the methods
-    assert cfg.hydra.sweeper.params.augment == "downsample,forward,dabi,replay"
+    methods = cfg.hydra.sweeper.params.augment.split(",")
+    assert methods[-1] == "replay" and {"downsample", "dabi"} <= set(methods)
     assert cfg.data.chunk_size == cfg.model.chunk_size
 
 

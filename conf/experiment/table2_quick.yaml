@@ -1,12 +1,17 @@
 # @package _global_
-# The paper's study on CPU-sized settings: 5 demos (one per trained object), two 48x64 cameras,
-# bi_act_small, and the full 8 objects x 5 trials of Table II for each method.
-#   python -m dabi_exp.train -m experiment=table2_quick      (three methods, <= 60 min on 2 cores)
-# Sized from measurements on 2 cores: at 96x128 and 1500 steps no policy opened the drawer; at
-# 48x64, chunk 50 and 8000 steps (~14 it/s on 2 threads) a DABI policy opened it in 4/4 trials.
+# The study at CPU size, on the calibrated sim of a policy that sees: the paper's baseline
+# (downsample), DABI and the blind-replay floor, on 2 cores in about half an hour from a fresh
+# clone (the README's command).
+#   python -m dabi_exp.train -m experiment=table2_quick
+# The setting is the calibration's (docs/results/calibration/README.md): source=sim_seeing (40
+# demos, object +-3 cm at any yaw, the overhead view framed on the work area, the wrist camera on
+# the palm), model=bi_act_seeing, warm-up + cosine; only the budget is cut to fit: 6000 optimizer
+# steps instead of 12000, and 8 objects x 3 placements (24 trials) instead of 72.
 defaults:
-  - override /model: bi_act_small
+  - override /source: sim_seeing
+  - override /model: bi_act_seeing
   - override /trainer: cpu
+  - override /schedule: warmup_cosine
   - override /hydra/launcher: local
 
 source:
@@ -18,28 +23,33 @@ model:
   backbone:
     lr: 2.0e-4
 
+data:
+  val_fraction: 0.0       # every demo trained; the last checkpoint is evaluated
+  sampling: frames
+
 trainer:
   # speed options the study runs with (seed-reproducible at a fixed thread count; see README)
   fused_optimizer: true   # AdamW's fused kernel: the optimizer step ~3x cheaper
-  max_steps: 8000
-  val_check_interval: 2000
-
-data:
-  # 5 demos, one per trained object, as in the paper: train on all of them
-  val_fraction: 0.0
+  budget: steps
+  max_steps: 6000
+  val_check_interval: 1000
+  log_every_n_steps: 10
 
 eval:
   envs: 8                 # 8 trials in lock-step, one batched policy call per camera step
-  trials: 5
+  checkpoint: last
+  trials: 3               # 8 objects x 3 placements (eval.placement_seed=0: the same for every method)
   max_seconds: 30
   # end a trial whose stages have not advanced for this long (a stuck policy never recovers)
   stall_seconds: 15
 
+threads: 1
+
 hydra:
   launcher:
-    n_jobs: 3             # the three methods at once; each job gets cores / 3 torch threads (>= 1)
+    n_jobs: 2             # one job per core; the first records the demos on both cores meanwhile
   sweeper:
     params:
-      augment: downsample,forward,dabi,replay  # replay: the blind floor (no training)
+      augment: downsample,dabi,replay  # replay: the blind floor (no training)
   sweep:
     dir: outputs/sweeps/table2_quick/${now:%Y-%m-%d_%H-%M-%S}
