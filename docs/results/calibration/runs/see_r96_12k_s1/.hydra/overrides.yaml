@@ -1,0 +1,9 @@
+- experiment=calibrate_see
+- seed=1
+- eval.curve_steps=[]
+- source.scene.gripper_cam_mount=[0.07,0.0,0.03]
+- source.scene.gripper_cam_tilt_deg=20.0
+- trainer.max_steps=12000
+- source.image.height=96
+- source.image.width=128
+- model.image_shift=4
