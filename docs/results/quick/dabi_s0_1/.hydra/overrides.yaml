@@ -1,0 +1,2 @@
+- augment=dabi
+- experiment=table2_quick

@@ -1,0 +1,2 @@
+- augment=downsample
+- experiment=table2_quick

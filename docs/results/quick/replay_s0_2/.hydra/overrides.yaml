@@ -1,0 +1,2 @@
+- augment=replay
+- experiment=table2_quick
