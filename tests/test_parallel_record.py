@@ -84,7 +84,7 @@ def test_prepare_recordings_hands_a_multi_object_source_to_the_workers(tmp_path,
 
     calls = []
 
-    def fake(recorder, source_cfg, out, workers, progress=True):
+    def fake(recorder, source_cfg, out, workers, progress=True):  # noqa: ARG001
         calls.append((recorder, workers))
         write_synthetic_dataset(out, n_episodes=2, duration=0.3, image_shape=(8, 12))
 
@@ -99,3 +99,13 @@ def test_prepare_recordings_hands_a_multi_object_source_to_the_workers(tmp_path,
                             root, n_episodes=1, duration=0.3, image_shape=(8, 12)))
     prepare_recordings(cfg, tmp_path / "b", progress=False, workers=2)
     assert len(calls) == 1
+
+
+def test_only_a_recorder_built_on_the_shared_loop_runs_in_parallel():
+    from dabi_exp.source.parallel_record import parallel_by_object
+    from dabi_exp.tasks.wipe.recorder import record_wipe_dataset
+
+    cfg = OmegaConf.create({"objects": ["a", "b"], "demos_per_object": 2})
+    assert parallel_by_object(record_sim_dataset, cfg) and parallel_by_object(record_wipe_dataset, cfg)
+    assert not parallel_by_object(lambda source_cfg, root, progress=True: None, cfg)  # a user's own
+    assert not parallel_by_object(record_sim_dataset, OmegaConf.create({"objects": ["a", "b"]}))

@@ -9,8 +9,9 @@ core cuts the wait (40 Put-in-Drawer demos: ~6 min on one core).
 
 The merge relies on what the shared recording loop does (``source.sim.recorder.
 record_demo_dataset``): ``episode_%04d`` in the order of ``source.objects`` x
-``source.demos_per_object``, each with its object in ``meta.yaml``. A recorder that writes
-anything else is refused with the way out (``record_workers=1``).
+``source.demos_per_object``, each with its object in ``meta.yaml``. So only a recorder that says
+it is built on that loop (``recorder.parallel_by_object = True``) is run in parallel, and a merge
+that finds anything else is refused with the way out (``record_workers=1``).
 """
 
 from __future__ import annotations
@@ -37,6 +38,17 @@ def resolve_workers(requested, n_objects: int, cores: int | None = None) -> int:
     else:
         n = requested
     return max(1, min(int(n), int(n_objects)))
+
+
+PARALLEL_FLAG = "parallel_by_object"
+
+
+def parallel_by_object(recorder, source_cfg) -> bool:
+    """Whether ``recorder`` may record shares of ``source_cfg``'s objects in parallel: it says so
+    (``recorder.parallel_by_object = True``, set by the recorders built on the shared loop) and the
+    source lists objects and demos per object. Any other recorder runs in one process, as before."""
+    return bool(getattr(recorder, PARALLEL_FLAG, False)) and bool(source_cfg.get("objects")) \
+        and source_cfg.get("demos_per_object") is not None
 
 
 def _record_share(recorder_path: str, source_yaml: str, objects: list[str], out: str) -> int:

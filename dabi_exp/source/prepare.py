@@ -97,10 +97,11 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
                 f"{root}: source.root already holds other data (not recordings of this source "
                 f"config, hash {key}); choose an empty directory or remove it")
         with atomic_directory(root) as tmp:  # root, if it exists, is empty (checked above)
-            from dabi_exp.source.parallel_record import record_parallel, resolve_workers
+            from dabi_exp.source.parallel_record import parallel_by_object, record_parallel, resolve_workers
 
             n = resolve_workers(workers, len(source_cfg.get("objects") or []))
-            if n > 1 and (task.sim or {}).get("recorder"):
+            recorder = task.sim_hook("recorder")
+            if n > 1 and parallel_by_object(recorder, source_cfg):
                 record_parallel(str(task.sim["recorder"]), source_cfg, tmp, n, progress=progress)
             else:
                 task.record_demos(source_cfg, tmp, progress=progress)  # the simulator imported only now

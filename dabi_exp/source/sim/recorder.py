@@ -107,3 +107,6 @@ def record_sim_dataset(source_cfg, root: Path, progress: bool = True) -> list[Pa
         return to_episode(result, attempt, demo_index), missed
 
     return record_demo_dataset(rig, source_cfg, root, "put_in_drawer", OBJECTS, attempt_demo, "sim demo", progress)
+
+
+record_sim_dataset.parallel_by_object = True  # built on record_demo_dataset: shares of objects merge exactly

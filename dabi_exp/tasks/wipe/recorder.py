@@ -80,3 +80,6 @@ def record_wipe_dataset(source_cfg, root: Path, progress: bool = True) -> list[P
         return episode, missed
 
     return record_demo_dataset(rig, rig.cfg, root, "wipe", PATCHES, attempt_demo, "wipe demo", progress)
+
+
+record_wipe_dataset.parallel_by_object = True  # built on record_demo_dataset: shares of objects merge exactly
