@@ -5,17 +5,16 @@ from pathlib import Path
 
 import pytest
 from omegaconf import OmegaConf
+from test_prepare_recordings import tiny_sim_cfg
 
 from dabi_exp.source.parallel_record import _merge, record_parallel, resolve_workers
 from dabi_exp.source.sim.recorder import record_sim_dataset
-
-from test_prepare_recordings import tiny_sim_cfg
 
 
 def _same_tree(a: Path, b: Path) -> list[str]:
     """Relative paths whose presence or bytes differ between two directory trees (the frame
     caches' key files hold source mtimes, which differ between any two recordings)."""
-    files = lambda root: {p.relative_to(root) for p in root.rglob("*")  # noqa: E731
+    files = lambda root: {p.relative_to(root) for p in root.rglob("*")
                           if p.is_file() and p.name != "frames.json"}
     fa, fb = files(a), files(b)
     diff = [str(p) for p in sorted(fa ^ fb)]
@@ -84,7 +83,7 @@ def test_prepare_recordings_hands_a_multi_object_source_to_the_workers(tmp_path,
 
     calls = []
 
-    def fake(recorder, source_cfg, out, workers, progress=True):  # noqa: ARG001
+    def fake(recorder, source_cfg, out, workers, progress=True):
         calls.append((recorder, workers))
         write_synthetic_dataset(out, n_episodes=2, duration=0.3, image_shape=(8, 12))
 
