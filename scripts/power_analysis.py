@@ -68,7 +68,7 @@ def seed_groups(runs_dir: Path, trials: int) -> dict[str, list[tuple[str, float,
 def analyse(runs_dir: Path, trials: int, n_sims: int = 2000) -> dict:
     groups = seed_groups(runs_dir, trials)
     if not groups:
-        raise SystemExit(f"error: no setting under {runs_dir} has 2 or more seeds at {trials} trials")
+        raise ValueError(f"error: no setting under {runs_dir} has 2 or more seeds at {trials} trials")
     spread = seed_sd_from_pairs([[(s, n) for _, s, n in g] for g in groups.values()])
     answers = []
     for label, sd in (("estimate", spread.seed_sd), ("upper80", spread.seed_sd_upper80)):
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         result = analyse(args.runs, args.trials, args.sims)
-    except SystemExit as e:
+    except ValueError as e:
         print(e, file=sys.stderr)
         return 2
     sp = result["spread"]

@@ -28,13 +28,16 @@ def test_every_augment_choice_builds(method, cls):
     assert type(build_augmenter(cfg.augment)).__name__ == cls
 
 
-@pytest.mark.parametrize("experiment", ["table2_smoke", "table2_quick", "table2_paper"])
-def test_experiments_compose(experiment):
+@pytest.mark.parametrize("experiment, methods", [
+    ("table2_smoke", "downsample,forward,dabi,replay"),
+    ("table2_quick", "downsample,dabi,replay"),  # 2 cores, ~30 min: the baseline and DABI
+    ("table2_paper", "downsample,forward,dabi,replay"),
+])
+def test_experiments_compose(experiment, methods):
     cfg = make_cfg([f"experiment={experiment}"])
     assert cfg.trainer.max_steps > 0 and cfg.eval.trials >= 1
     # every sweep yields the blind-replay floor beside the methods
-    methods = cfg.hydra.sweeper.params.augment.split(",")
-    assert methods[-1] == "replay" and {"downsample", "dabi"} <= set(methods)
+    assert cfg.hydra.sweeper.params.augment == methods
     assert cfg.data.chunk_size == cfg.model.chunk_size
 
 

@@ -93,9 +93,12 @@ def test_prepare_recordings_hands_a_multi_object_source_to_the_workers(tmp_path,
     prepare_recordings(cfg, tmp_path / "a", progress=False, workers=2)
     assert calls == [("dabi_exp.source.sim.recorder.record_sim_dataset", 2)]
     cfg.objects = ["foam_ball"]  # one object: one process, no pool
-    monkeypatch.setattr("dabi_exp.source.sim.recorder.record_sim_dataset",
-                        lambda c, root, progress=True: write_synthetic_dataset(
-                            root, n_episodes=1, duration=0.3, image_shape=(8, 12)))
+
+    def one_process(c, root, progress=True):
+        write_synthetic_dataset(root, n_episodes=1, duration=0.3, image_shape=(8, 12))
+
+    one_process.parallel_by_object = True  # eligible, so only the object count keeps it in-process
+    monkeypatch.setattr("dabi_exp.source.sim.recorder.record_sim_dataset", one_process)
     prepare_recordings(cfg, tmp_path / "b", progress=False, workers=2)
     assert len(calls) == 1
 

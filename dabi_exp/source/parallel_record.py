@@ -51,14 +51,13 @@ def parallel_by_object(recorder, source_cfg) -> bool:
         and source_cfg.get("demos_per_object") is not None
 
 
-def _record_share(recorder_path: str, source_yaml: str, objects: list[str], out: str) -> int:
+def _record_share(recorder_path: str, source_yaml: str, objects: list[str], out: str) -> None:
     """Worker: record ``objects`` (a share of source.objects) into ``out``."""
     from dabi_exp.tasks.seam import import_dotted
 
     cfg = OmegaConf.create(source_yaml)
     cfg.objects = list(objects)
     import_dotted(recorder_path, "task.sim.recorder")(cfg, Path(out), progress=False)
-    return len(objects)
 
 
 def _episode_object(path: Path) -> str | None:
