@@ -221,3 +221,49 @@ def test_index_methods_refuse_a_camera_clock_that_drifts_half_a_period():
     with pytest.raises(AugmentConfigError, match="drifts") as refused:
         Downsample().plans(robot_t, steady * (1 + 1e-3))  # 1.5 periods: later frames on the wrong sample
     assert "steps" not in str(refused.value)  # a drift has no step, so no drop is located
+
+
+@pytest.mark.parametrize("method", [Downsample, Forward, Dabi])
+def test_off_slot_pair_pairs_a_dropped_stream_by_index_as_the_paper_would(method):
+    """window.off_slot=pair: the frames after a drop keep their index anchors (so each sits one
+    period past its sample), exactly as if no check had run; the frames that went wrong are counted."""
+    robot_t, frame_t = streams(10, frames=40)
+    dropped = np.delete(frame_t, 25)
+    aug = method(off_slot="pair")
+    plans = aug.plans(robot_t, dropped)
+    anchor = 10 * np.arange(len(dropped))  # a0 = 0: index i -> sample 10 i, drop or not
+    offsets_ = [int(p[5] - anchor[5]) for p in plans]
+    for p, off in zip(plans, offsets_):
+        inside = p >= 0
+        np.testing.assert_array_equal(p[inside], (anchor + off)[inside])
+    # frame 25 of the dropped stream was taken at sample 260, and is paired with 250 + offset
+    assert robot_t[plans[0][25] - offsets_[0]] == pytest.approx(dropped[25] - 0.01)
+    assert aug.off_slot_frames > 0
+    with pytest.raises(AugmentConfigError, match="window.off_slot=pair"):
+        method().plans(robot_t, dropped)  # the default still refuses, and names the way out
+
+
+def test_off_slot_pair_counts_a_drifting_clock_and_a_bad_rule_is_refused():
+    robot_t = np.arange(15_010) * 1e-3
+    drifting = np.arange(1500) * 0.01 * (1 + 1e-3)
+    aug = Downsample(off_slot="pair")
+    aug.plans(robot_t, drifting)
+    assert 0 < aug.off_slot_frames < 1500
+    with pytest.raises(AugmentConfigError, match=r"window.off_slot must be one of refuse, pair, got 'skip'"):
+        Dabi(off_slot="skip")
+
+
+@pytest.mark.parametrize("name", ["downsample", "forward", "dabi", "replay"])
+def test_every_index_method_reads_window_off_slot(name):
+    from dabi_exp.augment.by_name import augmenter_by_name
+    assert augmenter_by_name(name).off_slot == "refuse"
+    assert augmenter_by_name(name, {"off_slot": "pair"}).off_slot == "pair"
+
+
+def test_noise_reads_window_off_slot_from_its_config():
+    from omegaconf import OmegaConf
+    from dabi_exp.util.config_dir import CONF_DIR
+    noise = OmegaConf.load(CONF_DIR / "augment" / "noise.yaml")
+    assert OmegaConf.to_container(noise)["off_slot"] == "${window.off_slot}"
+    from dabi_exp.augment.noise import Noise
+    assert Noise(off_slot="pair").off_slot == "pair"

@@ -3,4 +3,5 @@ defaults:
   - _windowed
   - _self_
 
+off_slot: ${window.off_slot}  # index pairing: refuse | pair an off-slot stream
 _target_: dabi_exp.augment.Forward

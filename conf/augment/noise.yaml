@@ -5,6 +5,7 @@ defaults:
   - _windowed
   - _self_
 
+off_slot: ${window.off_slot}  # index pairing: refuse | pair an off-slot stream
 _target_: dabi_exp.augment.Noise
 # multiplies the measured within-period standard deviation
 scale: 1.0

@@ -2,3 +2,4 @@
 # state. Its row in Table II is the floor a trained policy must beat; every experiment sweeps it.
 _target_: dabi_exp.augment.replay.BlindReplay
 ratio: ${window.ratio}
+off_slot: ${window.off_slot}

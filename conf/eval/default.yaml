@@ -1,7 +1,9 @@
 # Rollouts of the trained policy in the task's env (Put-in-Drawer: the PyBullet sim, Table II protocol).
 enabled: true
 # The checkpoint evaluated into eval/results.json, fixed before training: last | best_val | a step
-# count N. best_val selects on validation loss (with data.split=copies: near-copies of training data).
+# count N. best_val selects on validation loss; with data.split=copies that is near-copies of the
+# training data for a many-copy method, but whole held-out demos (never trained) for one copy per
+# demo (downsample), which then trains on fewer demos: results.json's checkpoint_selection_note says which.
 checkpoint: last
 # More optimizer-step counts to keep and evaluate from the same run (a budget curve for the cost of
 # one training run), each into eval/step_<N>/results.json; [] for none.

@@ -7,3 +7,8 @@ copies: auto
 stride: 1
 # extra: which side of the frame gets the odd sample when the window is even (`after`|`before`).
 extra: after
+# off_slot: what an index method (downsample, forward, dabi, noise, replay) does with a stream whose
+# frames are not all on their index slot (a dropped frame, or a camera clock drifting half a period
+# from the robot's): `refuse` (stop, naming the frame) | `pair` (pair by index anyway, as the
+# paper's method would on such a camera, and warn; for timing studies). nearest ignores it.
+off_slot: refuse

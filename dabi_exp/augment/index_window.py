@@ -10,23 +10,35 @@ silently. So these methods check the assumption itself: index pairing is right o
 frame lies within half a camera period (``R`` robot samples) of the sample it is paired with, up
 to one offset common to all frames (the median). A dropped frame moves every frame after it a
 whole period off, and so does a camera clock that drifts half a period from the robot's; either
-is refused, with an error that points to ``augment=nearest`` (which anchors each frame on its own
-timestamp). Jitter alone never is: its ``+-jitter_s`` stays inside the half period. A check on
+is refused (unless ``window.off_slot=pair``), with an error that points to ``augment=nearest``
+(which anchors each frame on its own timestamp). Jitter alone never is: its ``+-jitter_s`` stays
+inside the half period. A check on
 the gap between consecutive frames cannot tell the two apart once the jitter passes a quarter
 period (two neighbours jittered apart are as far apart as a gap with a drop), so it is used only
 with an explicit ``window.ratio``, which overrides the clocks: there a gap of more than 1.5 median
 camera periods is taken for a drop. We refuse rather than re-anchor on timestamps so that
 Methods 1-3 stay exactly the paper's methods.
+
+``window.off_slot=pair`` pairs such a stream by index anyway, as the paper's methods would on a
+real camera that drops frames or drifts: every frame after a drop, or past half a period of
+drift, is paired with a robot sample of another slot. The recording is used as it is (nothing is
+re-anchored) and a warning counts the frames that went wrong. It exists so that a timing study
+can measure what index pairing costs on such a camera; the default stays ``refuse``.
 """
 
 from __future__ import annotations
+
+import logging
 
 import numpy as np
 
 from dabi_exp.augment.base import AugmentConfigError, Augmenter, median_period
 
+log = logging.getLogger(__name__)
+
 OFF_SLOT = 0.5  # a frame this many camera periods from its index-paired sample is on the wrong one
 DROP_GAP = 1.5  # with an explicit ratio: a frame gap longer than this many median periods is a drop
+OFF_SLOT_RULES = ("refuse", "pair")  # window.off_slot: what an index method does with off-slot frames
 STEP_WINDOW = 15  # frames per median when locating a drop: the median of 15 jittered offsets is steady
 
 
@@ -70,6 +82,14 @@ def where_slots_step(off: np.ndarray) -> str:
 class IndexWindowAugmenter(Augmenter):
     """Copies at fixed sample offsets from each frame's anchor; subclasses choose the offsets."""
 
+    def __init__(self, ratio="auto", copies="auto", stride=1, extra="after", off_slot="refuse"):
+        super().__init__(ratio=ratio, copies=copies, stride=stride, extra=extra)
+        if off_slot not in OFF_SLOT_RULES:
+            raise AugmentConfigError(f"window.off_slot must be one of {', '.join(OFF_SLOT_RULES)}, "
+                                     f"got {off_slot!r}")
+        self.off_slot = off_slot
+        self.off_slot_frames = 0  # frames paired off their own slot so far (window.off_slot=pair)
+
     def offsets(self, ratio: int) -> np.ndarray:
         raise NotImplementedError
 
@@ -86,7 +106,7 @@ class IndexWindowAugmenter(Augmenter):
         if bad.size:
             self.refuse(f"{bad.size} of {off.size} camera frames lie half a period or more off the slot "
                         f"their index pairs them with{where_slots_step(off)}: the stream has dropped frames "
-                        f"(or a clock that drifts from the robot's)")
+                        f"(or a clock that drifts from the robot's)", bad.size)
 
     def check_no_frame_gaps(self, frame_t: np.ndarray) -> None:
         """With an explicit ratio: refuse a gap of more than DROP_GAP median camera periods."""
@@ -95,13 +115,20 @@ class IndexWindowAugmenter(Augmenter):
         if gaps.size:
             i = int(gaps[0]) + 1
             self.refuse(f"the camera stream has {gaps.size} gap(s) of dropped frames (first before frame "
-                        f"{i}: {(frame_t[i] - frame_t[i - 1]) / period:.1f} periods at t = {frame_t[i]:.4f} s)")
+                        f"{i}: {(frame_t[i] - frame_t[i - 1]) / period:.1f} periods at t = {frame_t[i]:.4f} s)",
+                        len(frame_t) - i)
 
-    def refuse(self, what: str) -> None:
+    def refuse(self, what: str, frames_off: int) -> None:
+        """Stop on an off-slot stream, or (``window.off_slot=pair``) count its frames and go on."""
+        if self.off_slot == "pair":
+            self.off_slot_frames += int(frames_off)
+            log.warning("%s pairs by index anyway (window.off_slot=pair): %s", type(self).__name__, what)
+            return
         raise AugmentConfigError(
             f"{type(self).__name__} pairs frames with robot samples by index, but {what}; every frame "
             f"after a drop would be paired with the wrong robot sample. Use augment=nearest (timestamp "
-            f"matching), or record without drops (source.camera.drop_prob=0)")
+            f"matching), record without drops (source.camera.drop_prob=0), or set window.off_slot=pair "
+            f"to pair by index anyway, as the paper's method would")
 
     def plans(self, robot_t: np.ndarray, frame_t: np.ndarray) -> list[np.ndarray]:
         robot_t = np.asarray(robot_t, dtype=np.float64)
@@ -124,9 +151,9 @@ class IndexWindowAugmenter(Augmenter):
 class Downsample(IndexWindowAugmenter):
     """Method 1: one copy, each frame with the robot sample aligned with it (offset 0)."""
 
-    def __init__(self, ratio="auto", **_window):
+    def __init__(self, ratio="auto", off_slot="refuse", **_window):
         # copies/stride/extra do not apply: downsampling is a single copy at offset 0.
-        super().__init__(ratio=ratio, copies=1)
+        super().__init__(ratio=ratio, copies=1, off_slot=off_slot)
 
     def offsets(self, ratio: int) -> np.ndarray:
         return np.zeros(1, dtype=np.int64)

@@ -28,8 +28,8 @@ from dabi_exp.augment.index_window import IndexWindowAugmenter
 
 class Noise(IndexWindowAugmenter):
     def __init__(self, ratio="auto", copies="auto", stride=1, extra="after", scale: float = 1.0,
-                 seed: int = 0):
-        super().__init__(ratio=ratio, copies=copies, stride=stride, extra=extra)
+                 seed: int = 0, off_slot="refuse"):
+        super().__init__(ratio=ratio, copies=copies, stride=stride, extra=extra, off_slot=off_slot)
         if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not scale >= 0:
             raise AugmentConfigError(f"augment.scale must be a number >= 0, got {scale!r}")
         self.scale = float(scale)
