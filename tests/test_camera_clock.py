@@ -126,3 +126,36 @@ def test_a_demo_recorded_on_a_faulty_clock_is_a_valid_recording(tmp_path):
     for c in ("overhead", "gripper"):
         assert len(ep.cameras[c].t) == len(ep.cameras[c].frames) == 50  # 0.5 s at 99 Hz: 50 frames, not 51
         assert np.all(np.diff(ep.cameras[c].t) > 0)
+
+
+def study_timing(name: str) -> CameraTiming:
+    """The camera timing of a timing-study source config, composed as the app does."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_configs import make_cfg
+    cfg = make_cfg([f"source={name}"])
+    return CameraTiming.from_cfg(cfg.source.camera, cfg.source.robot_hz, cfg.source.camera_hz)
+
+
+def index_slot_spread(schedule) -> int:
+    """How far apart (robot ticks) the kept frames' scenes fall from the samples index pairing gives
+    them, after one common offset (the first frames, whose scene the latency clamps to tick 0, left out)."""
+    k = np.arange(len(schedule.content_tick))
+    err = (schedule.content_tick - 10 * k)[5:]
+    return int(err.max() - err.min())
+
+
+def test_the_timing_studys_mild_clock_keeps_index_pairs_within_a_period_and_harsh_does_not():
+    robot_t = np.arange(N_TICKS) / ROBOT_HZ
+    mild, harsh = study_timing("sim_seeing_clock_mild"), study_timing("sim_seeing_clock_harsh")
+    m, h = mild.schedule(N_TICKS, 3, 0), harsh.schedule(N_TICKS, 3, 0)
+    assert index_slot_spread(m) <= 10  # drift 7.5 ms + 1 ms exposure: within one period
+    assert len(m.t) == mild.frames_due(N_TICKS)  # no drops
+    assert index_slot_spread(h) >= 25  # 2.5 periods of drift, and drops on top
+    assert len(h.t) < harsh.frames_due(N_TICKS) or harsh.drop_prob > 0
+    with pytest.raises(AugmentConfigError, match="window.off_slot=pair"):
+        Dabi().plans(robot_t, h.t)  # refused by default ...
+    paired = Dabi(off_slot="pair")
+    assert len(paired.plans(robot_t, h.t)) == 10 and paired.off_slot_frames > 0  # ... paired when asked
+    assert len(Nearest().plans(robot_t, h.t)) == 10  # timestamps: no question asked

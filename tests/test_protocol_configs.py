@@ -13,7 +13,7 @@ def test_table2_act_is_acts_protocol():
     assert cfg.trainer.budget == "epochs" and cfg.trainer.epochs >= 1
     assert cfg.trainer.check_val_every_n_epoch == 1 and cfg.trainer.val_check_interval is None
     assert cfg.eval.checkpoint == "best_val" and cfg.schedule.name == "constant"
-    assert {"downsample", "forward", "dabi", "noise", "nearest"} <= set(cfg.hydra.sweeper.params.augment.split(","))
+    assert cfg.trainer.epochs == 300  # 320 copies of 40 demos, 40 steps an epoch: 12000 steps (PLAN.md)
     check_config(cfg)
 
 
@@ -21,9 +21,18 @@ def test_table2_equal_is_the_clean_protocol():
     cfg = make_cfg(["experiment=table2_equal"])
     assert cfg.data.val_fraction == 0.0 and cfg.data.split == "episodes" and cfg.data.sampling == "frames"
     assert cfg.trainer.budget == "steps" and cfg.eval.checkpoint == "last"
-    assert cfg.trainer.max_steps in cfg.eval.curve_steps and len(cfg.eval.curve_steps) >= 2
-    assert {"downsample", "forward", "dabi", "noise", "nearest"} <= set(cfg.hydra.sweeper.params.augment.split(","))
+    assert cfg.trainer.max_steps == 12000 and list(cfg.eval.curve_steps) == []
     check_config(cfg)
+
+
+@pytest.mark.parametrize("protocol", ["table2_act", "table2_equal"])
+def test_both_protocols_run_the_second_studys_plan(protocol):
+    """docs/results/study/PLAN.md: the calibrated setting, 72 trials, the primary three methods
+    first (a seed's part --methods downsample forward dabi replay leaves only noise out)."""
+    cfg = make_cfg([f"experiment={protocol}"])
+    assert cfg.source.scene.gripper_cam_tilt_deg == 20.0 and cfg.source.image.height == 48
+    assert cfg.model.image_tokens == "keypoints" and cfg.eval.trials == 9  # 8 objects x 9 = 72 trials
+    assert cfg.hydra.sweeper.params.augment.split(",") == ["downsample", "forward", "dabi", "replay", "noise"]
 
 
 @pytest.mark.parametrize("override, key", [

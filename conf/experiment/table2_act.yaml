@@ -7,12 +7,14 @@
 # on time-shifted near-copies of training copies (the same 40 demonstrations); for downsample (one
 # copy per demo) it holds out 8 whole demos, so downsample trains on 32 of the 40 (the results'
 # training.demo_coverage and the table caption say so).
-#   python -m dabi_exp.train -m experiment=table2_act seed=0,1,2,3,4,5
-# Sizes and their cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: seed 0 took 94 min and
-# 2.88 CPU h end to end, docs/results/study/table2_act/cost.csv).
+# Since the second study (docs/results/study/PLAN.md) it runs on the calibrated setting of a policy
+# that sees (source=sim_seeing, model=bi_act_seeing at 48x64) with 72 fixed trials, and 300 epochs
+# so that a 10-copy method gets the calibrated 12000 optimizer steps. The first study's version
+# (sim_study, bi_act_small, 400 epochs, 24 trials): `git show 0a2ff90:conf/experiment/table2_act.yaml`.
+#   python scripts/run_study.py table2_act --seeds 0 1 2 3 4 5 6 7 8 9 10 11
 defaults:
-  - override /source: sim_study      # the calibrated sim: docs/results/calibration/README.md
-  - override /model: bi_act_small
+  - override /source: sim_seeing     # the calibrated sim: docs/results/calibration/README.md
+  - override /model: bi_act_seeing
   - override /trainer: cpu
   - override /schedule: constant     # ACT: constant learning rate, no EMA
   - override /hydra/launcher: local
@@ -35,9 +37,9 @@ trainer:
   # speed options the study runs with (seed-reproducible at a fixed thread count; see README)
   fused_optimizer: true   # AdamW's fused kernel: the optimizer step ~3x cheaper
   budget: epochs
-  # 40 demos: the 10-copy methods train 320 copies, 40 steps an epoch, 16000 steps (table2_equal's
+  # 40 demos: the 10-copy methods train 320 copies, 40 steps an epoch, 12000 steps (table2_equal's
   # budget); downsample's 32 copies get a tenth of that, as ACT's code would give them
-  epochs: 400
+  epochs: 300
   # ACT validates after every epoch: every method gets the same number of best-val chances
   val_check_interval: null
   check_val_every_n_epoch: 1
@@ -48,7 +50,7 @@ trainer:
 eval:
   envs: 8                 # 8 trials in lock-step, one batched policy call per camera step
   checkpoint: best_val
-  trials: 3               # 8 objects x 3 placements: spend on seeds, not trials
+  trials: 9               # 8 objects x 9 placements = 72 trials
   max_seconds: 30
   stall_seconds: 15
 
@@ -59,6 +61,8 @@ hydra:
     n_jobs: 2             # one job per core, one torch thread each (threads=1)
   sweeper:
     params:
-      augment: downsample,forward,dabi,noise,nearest,replay  # replay: the blind floor (no training)
+      # the primary three first, then the blind floor (no training), then the noise control: a seed
+      # run with --methods downsample forward dabi replay skips noise (PLAN.md: noise on 5 seeds)
+      augment: downsample,forward,dabi,replay,noise
   sweep:
     dir: outputs/sweeps/table2_act/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,15 +1,16 @@
 # @package _global_
 # The clean protocol: every demonstration trained (no validation split, nothing selected on
 # training data), the same optimizer steps for every method, and the checkpoint fixed in advance
-# (the last one; the primary endpoint). The same run is also evaluated at fixed earlier step counts
-# (eval.curve_steps), so the budget curve -- success against optimizer steps -- costs one training
-# run per method and seed. Each run records its steps and the epochs they amount to.
-#   python -m dabi_exp.train -m experiment=table2_equal seed=0,1,2,3,4,5
-# Sizes and their cost: docs/protocols.md (threads=1, 2 jobs on 2 cores: 2.3-3.75 CPU h per seed
-# measured, docs/results/study/table2_equal/cost.csv).
+# (the last one; the primary endpoint). Each run records its steps and the epochs they amount to.
+# Since the second study (docs/results/study/PLAN.md) it runs on the calibrated setting of a policy
+# that sees: source=sim_seeing, model=bi_act_seeing at 48x64, 12000 steps of warm-up + cosine, and
+# 72 fixed trials (8 objects x 9 placements). The first study's version (sim_study, bi_act_small,
+# 16000 steps, 24 trials, a budget curve): `git show 0a2ff90:conf/experiment/table2_equal.yaml`.
+#   python scripts/run_study.py table2_equal --seeds 0 1 2 3 4 5 6 7 8 9 10 11
+# Cost: about 0.71 CPU h a trained job (threads=1, 2 jobs on 2 cores; calibration's see_wrist_12k runs).
 defaults:
-  - override /source: sim_study      # the calibrated sim: docs/results/calibration/README.md
-  - override /model: bi_act_small
+  - override /source: sim_seeing     # the calibrated sim: docs/results/calibration/README.md
+  - override /model: bi_act_seeing
   - override /trainer: cpu
   - override /schedule: warmup_cosine
   - override /hydra/launcher: local
@@ -31,7 +32,7 @@ trainer:
   # speed options the study runs with (seed-reproducible at a fixed thread count; see README)
   fused_optimizer: true   # AdamW's fused kernel: the optimizer step ~3x cheaper
   budget: steps
-  max_steps: 16000         # from the calibration: fewer steps do not pick a displaced object
+  max_steps: 12000         # the calibration's choice (docs/results/calibration/README.md)
   val_check_interval: 1000
   log_every_n_steps: 10
   enable_progress_bar: false
@@ -39,8 +40,8 @@ trainer:
 eval:
   envs: 8                 # 8 trials in lock-step, one batched policy call per camera step
   checkpoint: last
-  curve_steps: [8000, 16000]
-  trials: 3               # 8 objects x 3 placements: spend on seeds, not trials
+  curve_steps: []         # the endpoint only: a curve point costs another 72-trial evaluation
+  trials: 9               # 8 objects x 9 placements = 72 trials
   max_seconds: 30
   stall_seconds: 15
 
@@ -51,6 +52,8 @@ hydra:
     n_jobs: 2             # one job per core, one torch thread each (threads=1)
   sweeper:
     params:
-      augment: downsample,forward,dabi,noise,nearest,replay  # replay: the blind floor (no training)
+      # the primary three first, then the blind floor (no training), then the noise control: a seed
+      # run with --methods downsample forward dabi replay skips noise (PLAN.md: noise on 5 seeds)
+      augment: downsample,forward,dabi,replay,noise
   sweep:
     dir: outputs/sweeps/table2_equal/${now:%Y-%m-%d_%H-%M-%S}
