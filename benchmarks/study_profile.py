@@ -206,7 +206,10 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
 
     from dabi_exp.data import DabiDataModule
     from dabi_exp.policy.inference import BiActPolicy, TemporalEnsembler
-    from dabi_exp.formats.recording import load_dataset
+    try:
+        from dabi_exp.formats.recording import load_dataset
+    except ImportError:  # a --baseline revision from before dabi_exp/formats (e.g. 45ae879)
+        from dabi_exp.recording import load_dataset
     from dabi_exp.source import prepare_recordings
     from dabi_exp.source.sim import env as env_mod, scene as scene_mod
 
@@ -224,14 +227,22 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
             root = prepare_recordings(cfg.source, cache or (tmp / "cache"), progress=False)
         run_dir = tmp / "run"
         run_dir.mkdir()
-        from dabi_exp.run.pipeline import build_augmenter
+        try:
+            from dabi_exp.run.pipeline import build_augmenter
+        except ImportError:  # a --baseline revision from before dabi_exp/run (e.g. 45ae879)
+            from dabi_exp.pipeline import build_augmenter
         from dabi_exp.policy.training import train_policy
 
         with CLOCK.section("train.setup"):
             episodes = load_dataset(root)
             try:  # the job's own data module (sampling, seed, the labels an aux head trains on)
                 from dabi_exp.run.pipeline import build_datamodule, parse_run
-            except ImportError:  # a --baseline revision older than build_datamodule
+            except ImportError:
+                try:
+                    from dabi_exp.pipeline import build_datamodule, parse_run
+                except ImportError:
+                    build_datamodule = None
+            if build_datamodule is None:  # a --baseline revision older than build_datamodule
                 dm = DabiDataModule(episodes, build_augmenter(cfg.augment), chunk_size=cfg.data.chunk_size,
                                     batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
                                     split_seed=cfg.data.split_seed, num_workers=0)
