@@ -1,0 +1,5 @@
+- experiment=calibrate_see
+- source=sim_full_seeing
+- seed=0
+- eval.curve_steps=[]
+- trainer.max_steps=12000

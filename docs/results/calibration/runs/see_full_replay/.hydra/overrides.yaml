@@ -1,0 +1,6 @@
+- experiment=calibrate_see
+- source=sim_full_seeing
+- augment=replay
+- seed=0
+- eval.curve_steps=[]
+- trainer.max_steps=12000
