@@ -140,3 +140,20 @@ def test_datamodule_batches_are_those_of_a_per_item_loader(episodes):
     for a, b in zip(fast, plain):
         for key in b:
             assert torch.equal(a[key], b[key]), key
+
+
+def test_off_slot_frames_are_counted_over_the_episodes_when_index_methods_pair_anyway(episodes):
+    """window.off_slot=pair: the dataset counts the frames an index method paired off their slot
+    (training.json records them); a clean stream counts none."""
+    import dataclasses
+    clean = AugmentedDataset(episodes, Dabi(off_slot="pair"), chunk_size=5)
+    assert clean.off_slot_frames == 0
+    assert clean.reference_frames == sum(len(e.cameras["overhead"].t) for e in episodes)
+    drifting = []
+    for ep in episodes:  # a camera 1 % slow: 2 s of frames drift 2 periods off their index slots
+        cam = ep.cameras["overhead"]
+        drifting.append(dataclasses.replace(ep, cameras={**ep.cameras, "overhead": dataclasses.replace(cam, t=cam.t * 1.01)}))
+    paired = AugmentedDataset(drifting, Dabi(off_slot="pair"), chunk_size=5)
+    assert 0 < paired.off_slot_frames < paired.reference_frames
+    with pytest.raises(Exception, match="window.off_slot=pair"):
+        AugmentedDataset(drifting, Dabi(), chunk_size=5)

@@ -47,6 +47,9 @@ class AugmentedDataset(Dataset):
         self.image_shape = self._check_cameras()
         self.plans: list[np.ndarray] = []  # per episode: int64 [copies, frames]
         self.camera_frame: list[dict[str, np.ndarray]] = []  # reference frame -> each camera's frame
+        # frames an index method paired off their own slot (window.off_slot=pair), over these episodes
+        self.off_slot_frames = 0
+        self.reference_frames = 0
         index = []
         for e, ep in enumerate(self.episodes):
             ref_t = ep.cameras[self.camera_names[0]].t
@@ -94,6 +97,8 @@ class AugmentedDataset(Dataset):
             plans = self.augmenter.plans(ep.robot_t, frame_t)
         except AugmentConfigError as e:  # name the recording the method cannot pair
             raise AugmentConfigError(f"episode {ep.name}: {e}") from None
+        self.off_slot_frames += int(getattr(self.augmenter, "last_off_slot_frames", 0) or 0)
+        self.reference_frames += len(frame_t)
         if not isinstance(plans, (list, tuple)) or not plans:
             raise ValueError(f"{who}.plans must return a non-empty list of index arrays")
         out = np.empty((len(plans), len(frame_t)), dtype=np.int64)

@@ -250,5 +250,9 @@ def train_policy(plan: TrainingPlan | DictConfig, datamodule, run_dir: Path, res
         record = protocol.record(trainer, budget, callbacks, last)
         if getattr(datamodule, "coverage", None):  # which demos training saw (a user's datamodule may not say)
             record["demo_coverage"] = dict(datamodule.coverage)
+        train_set = getattr(datamodule, "train_dataset", None)
+        if getattr(train_set, "off_slot_frames", 0):  # window.off_slot=pair met frames off their slot
+            record["off_slot_frames"] = {"frames": int(train_set.off_slot_frames),
+                                         "of": int(train_set.reference_frames)}
         write_training_record(run_dir, record)
     return last
