@@ -13,7 +13,9 @@ so in a fresh clone (no ``outputs/``) too only the unfinished jobs run (not with
 A seed can also be run in parts, to fit a session: ``--methods downsample forward`` runs only the
 first methods of the protocol's sweep (a prefix, in its order, so every job lands in the dir the
 whole sweep gives it). The whole seed run afterwards skips those finished jobs and runs the rest;
-each part's wall and CPU time is a row of cost.csv, and a seed's cost is the sum of its rows.
+each part's wall and CPU time is a row of cost.csv, and a seed's cost is the sum of its rows. A part
+cut off or failed keeps its row (non-zero returncode); the rerun that finishes it replaces the row
+and adds the unfinished attempts' time to its own, so no CPU spent on the study drops out.
 
     python scripts/run_study.py table2_act --seeds 0 1 2 3 4 5
     python scripts/run_study.py table2_equal --seeds 0 1 2 3 4 5
@@ -160,7 +162,12 @@ def main(argv: list[str] | None = None) -> int:
         rc, wall, cpu = run_seed(args.protocol, seed, sweep_dir, overrides)
         jobs = archive_jobs(sweep_dir, runs / f"seed{seed}") if sweep_dir.is_dir() else []
         tabled = sum(j.has_results for j in jobs)
-        # a rerun of the same part replaces its row; other parts' rows keep their cost
+        # a rerun of the same part replaces its row; other parts' rows keep their cost. An attempt
+        # that did not finish (cut off, failed) spent its CPU too, and the rerun resumes its jobs:
+        # its wall and CPU time carry into the row that replaces it.
+        mine = [r for r in read_cost(cost_path) if int(r["seed"]) == seed and r["part"] == part]
+        wall += sum(float(r["wall_s"]) for r in mine if r["returncode"] != "0")
+        cpu += sum(float(r["cpu_s"]) for r in mine if r["returncode"] != "0")
         rows = [r for r in read_cost(cost_path)
                 if not (int(r["seed"]) == seed and r["part"] == part)]
         rows.append({"seed": seed, "part": part, "jobs": len(jobs), "tabled": tabled,

@@ -79,6 +79,8 @@ def test_a_failed_seed_is_recorded_and_not_skipped(tmp_path):
     with open(tmp_path / "o" / "table2_x" / "cost.csv", newline="") as f:
         (row,) = list(csv.DictReader(f))
     assert (row["returncode"], row["tabled"]) == ("1", "0")
+    # the second attempt's row carries the first one's time: CPU spent on the study never drops out
+    assert (row["wall_s"], row["cpu_s"]) == ("10", "10")
 
 
 def test_a_seed_in_parts_costs_each_part_and_the_whole_run_skips_none_of_its_own(tmp_path):
