@@ -88,8 +88,7 @@ class IndexWindowAugmenter(Augmenter):
             raise AugmentConfigError(f"window.off_slot must be one of {', '.join(OFF_SLOT_RULES)}, "
                                      f"got {off_slot!r}")
         self.off_slot = off_slot
-        self.off_slot_frames = 0  # frames paired off their own slot so far (window.off_slot=pair)
-        self.last_off_slot_frames = 0  # the same, in the last plans() call only
+        self.off_slot_frames = 0  # frames the last plans() call paired off their own slot (off_slot=pair)
 
     def offsets(self, ratio: int) -> np.ndarray:
         raise NotImplementedError
@@ -123,7 +122,6 @@ class IndexWindowAugmenter(Augmenter):
         """Stop on an off-slot stream, or (``window.off_slot=pair``) count its frames and go on."""
         if self.off_slot == "pair":
             self.off_slot_frames += int(frames_off)
-            self.last_off_slot_frames += int(frames_off)
             log.warning("%s pairs by index anyway (window.off_slot=pair): %s", type(self).__name__, what)
             return
         raise AugmentConfigError(
@@ -135,7 +133,7 @@ class IndexWindowAugmenter(Augmenter):
     def plans(self, robot_t: np.ndarray, frame_t: np.ndarray) -> list[np.ndarray]:
         robot_t = np.asarray(robot_t, dtype=np.float64)
         frame_t = np.asarray(frame_t, dtype=np.float64)
-        self.last_off_slot_frames = 0
+        self.off_slot_frames = 0
         ratio = int(self.resolve_ratio(robot_t, frame_t))
         n_robot = len(robot_t)
         a0 = int(nearest_index(robot_t, frame_t[:1])[0])

@@ -97,7 +97,7 @@ class AugmentedDataset(Dataset):
             plans = self.augmenter.plans(ep.robot_t, frame_t)
         except AugmentConfigError as e:  # name the recording the method cannot pair
             raise AugmentConfigError(f"episode {ep.name}: {e}") from None
-        self.off_slot_frames += int(getattr(self.augmenter, "last_off_slot_frames", 0) or 0)
+        self.off_slot_frames += int(getattr(self.augmenter, "off_slot_frames", 0) or 0)
         self.reference_frames += len(frame_t)
         if not isinstance(plans, (list, tuple)) or not plans:
             raise ValueError(f"{who}.plans must return a non-empty list of index arrays")
