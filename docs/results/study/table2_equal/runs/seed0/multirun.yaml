@@ -149,12 +149,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/runtree4
+    cwd: /work/runtree5
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/runtree4/conf
+    - path: /work/runtree5/conf
       schema: file
       provider: main
     - path: ''
