@@ -209,11 +209,11 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
     # A --baseline revision may predate dabi_exp/run and dabi_exp/formats (e.g. 45ae879). Decide by
     # its files, not by ImportError: the editable install of this checkout would otherwise supply
     # the missing subpackages and mix two code versions in one profile.
+    import importlib
     new_layout = (Path(code_root) / "dabi_exp" / "run").is_dir()
-    if new_layout:
-        from dabi_exp.formats.recording import load_dataset
-    else:
-        from dabi_exp.recording import load_dataset
+    pipeline = importlib.import_module("dabi_exp.run.pipeline" if new_layout else "dabi_exp.pipeline")
+    load_dataset = importlib.import_module("dabi_exp.formats.recording" if new_layout
+                                           else "dabi_exp.recording").load_dataset
     from dabi_exp.source import prepare_recordings
     from dabi_exp.source.sim import env as env_mod, scene as scene_mod
 
@@ -231,23 +231,17 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
             root = prepare_recordings(cfg.source, cache or (tmp / "cache"), progress=False)
         run_dir = tmp / "run"
         run_dir.mkdir()
-        if new_layout:
-            from dabi_exp.run.pipeline import build_augmenter
-        else:
-            from dabi_exp.pipeline import build_augmenter
         from dabi_exp.policy.training import train_policy
 
         with CLOCK.section("train.setup"):
             episodes = load_dataset(root)
             # the job's own data module (sampling, seed, the labels an aux head trains on), where the
             # revision has one
-            import importlib
-            pipeline = importlib.import_module("dabi_exp.run.pipeline" if new_layout else "dabi_exp.pipeline")
             build_datamodule = getattr(pipeline, "build_datamodule", None)
             parse_run = getattr(pipeline, "parse_run", None)
             if build_datamodule is None:  # a --baseline revision older than build_datamodule
-                dm = DabiDataModule(episodes, build_augmenter(cfg.augment), chunk_size=cfg.data.chunk_size,
-                                    batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
+                dm = DabiDataModule(episodes, pipeline.build_augmenter(cfg.augment),
+                                    chunk_size=cfg.data.chunk_size, batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
                                     split_seed=cfg.data.split_seed, num_workers=0)
             else:
                 with open_dict(cfg):
