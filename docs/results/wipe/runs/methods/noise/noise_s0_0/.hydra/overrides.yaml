@@ -1,0 +1,3 @@
+- experiment=wipe_see
+- augment=noise
+- seed=0
