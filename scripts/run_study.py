@@ -135,8 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     version = provenance.code_version()
     if version.endswith("-dirty"):  # refused before any job, not after hours of them
         raise SystemExit(f"run_study: this checkout has uncommitted changes ({version}); the study archives "
-                         f"only jobs whose code is a commit. Commit first, or run from a clean worktree "
-                         f"(git worktree add ../study-run HEAD)")
+                         f"only jobs whose code is a commit. Commit first, or run from a clean worktree and "
+                         f"archive back here (git worktree add --detach ../study-run HEAD, then in it "
+                         f"run_study.py ... --out {ROOT / 'docs' / 'results' / 'study'})")
     name = args.name or args.protocol
     study = args.out / name
     runs = study / "runs"
