@@ -241,8 +241,9 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
             parse_run = getattr(pipeline, "parse_run", None)
             if build_datamodule is None:  # a --baseline revision older than build_datamodule
                 dm = DabiDataModule(episodes, pipeline.build_augmenter(cfg.augment),
-                                    chunk_size=cfg.data.chunk_size, batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
-                                    split_seed=cfg.data.split_seed, num_workers=0)
+                                    chunk_size=cfg.data.chunk_size, batch_size=cfg.data.batch_size,
+                                    val_fraction=cfg.data.val_fraction, split_seed=cfg.data.split_seed,
+                                    num_workers=0)
             else:
                 with open_dict(cfg):
                     cfg.data.num_workers = 0
