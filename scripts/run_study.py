@@ -166,11 +166,11 @@ def main(argv: list[str] | None = None) -> int:
         # a rerun of the same part replaces its row; other parts' rows keep their cost. An attempt
         # that did not finish (cut off, failed) spent its CPU too, and the rerun resumes its jobs:
         # its wall and CPU time carry into the row that replaces it.
-        mine = [r for r in read_cost(cost_path) if int(r["seed"]) == seed and r["part"] == part]
+        rows, mine = [], []
+        for r in read_cost(cost_path):
+            (mine if int(r["seed"]) == seed and r["part"] == part else rows).append(r)
         wall += sum(float(r["wall_s"]) for r in mine if r["returncode"] != "0")
         cpu += sum(float(r["cpu_s"]) for r in mine if r["returncode"] != "0")
-        rows = [r for r in read_cost(cost_path)
-                if not (int(r["seed"]) == seed and r["part"] == part)]
         rows.append({"seed": seed, "part": part, "jobs": len(jobs), "tabled": tabled,
                      "wall_s": f"{wall:.0f}", "cpu_s": f"{cpu:.0f}", "returncode": rc,
                      "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
