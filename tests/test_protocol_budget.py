@@ -142,7 +142,17 @@ def test_steps_budget_is_equal_across_methods(tmp_path, five_demos):
     for aug in (Downsample(), Dabi()):
         run = tmp_path / type(aug).__name__
         train_policy(make_cfg(trainer_cfg(max_steps=4)), dm_for(five_demos, aug, sampling="frames"), run)
-        assert read_training_record(run)["optimizer_steps"] == 4
+        record = read_training_record(run)
+        assert record["optimizer_steps"] == 4
+        assert record["epochs_run"] == math.ceil(4 / record["budget"]["steps_per_epoch"])
+
+
+def test_epochs_run_counts_from_steps_not_from_lightnings_epoch_counter():
+    # after a resume from a mid-epoch checkpoint Lightning's current_epoch can lag the uncut run's;
+    # the record counts the passes the steps began, so a resumed job records what an uncut one does
+    from dabi_exp.policy.protocol import epochs_touched
+    assert [epochs_touched(s, 20, lightning_epoch=0) for s in (1, 19, 20, 21, 40, 60)] == [1, 1, 1, 2, 2, 3]
+    assert epochs_touched(60, None, lightning_epoch=7) == 7
 
 
 # -- schedule, EMA, checkpoint rule --------------------------------------------------------------

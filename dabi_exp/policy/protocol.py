@@ -78,7 +78,10 @@ class TrainingProtocol:
         return {
             "budget": budget.as_dict(),
             "optimizer_steps": steps,
-            "epochs_run": int(trainer.current_epoch),
+            # epochs this training touched, from its steps: Lightning's current_epoch counts the
+            # epoch a max_steps stop lands in when the run was never cut, but not always after a
+            # resume from a mid-epoch checkpoint, and a resumed job must record what an uncut one does
+            "epochs_run": epochs_touched(steps, budget.steps_per_epoch, trainer.current_epoch),
             # the same steps in passes over this method's items (equal steps, unequal epochs)
             "epochs_equivalent": round(steps / budget.steps_per_epoch, 3) if budget.steps_per_epoch else None,
             "schedule": self.schedule.as_dict(),
@@ -106,6 +109,13 @@ class TrainingProtocol:
             if key in kept:
                 curve.append(Selected("step", Path(kept[key]["path"]), s))
         return primary, curve
+
+
+def epochs_touched(steps: int, steps_per_epoch: int | None, lightning_epoch: int) -> int:
+    """Passes over the data a training of ``steps`` optimizer steps began (the last may be partial)."""
+    if not steps_per_epoch:
+        return int(lightning_epoch)  # no epoch length planned: only Lightning's count is known
+    return -(-int(steps) // int(steps_per_epoch))
 
 
 def _global_step(path: Path) -> int:
