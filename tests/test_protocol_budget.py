@@ -147,6 +147,17 @@ def test_steps_budget_is_equal_across_methods(tmp_path, five_demos):
         assert record["epochs_run"] == math.ceil(4 / record["budget"]["steps_per_epoch"])
 
 
+def test_off_slot_pair_records_its_count_even_when_it_is_zero(tmp_path, five_demos):
+    # a clean stream paired with window.off_slot=pair puts no frame off its slot: the record says 0
+    # (the control of the timing study), while the default rule records nothing
+    for name, aug in (("pair", Dabi(off_slot="pair")), ("refuse", Dabi())):
+        train_policy(make_cfg(trainer_cfg(max_steps=2)), dm_for(five_demos, aug, sampling="frames"),
+                     tmp_path / name)
+    paired = read_training_record(tmp_path / "pair")["off_slot_frames"]
+    assert paired["frames"] == 0 and paired["of"] > 0
+    assert "off_slot_frames" not in read_training_record(tmp_path / "refuse")
+
+
 def test_epochs_run_counts_from_steps_not_from_lightnings_epoch_counter():
     # after a resume from a mid-epoch checkpoint Lightning's current_epoch can lag the uncut run's;
     # the record counts the passes the steps began, so a resumed job records what an uncut one does

@@ -251,7 +251,10 @@ def train_policy(plan: TrainingPlan | DictConfig, datamodule, run_dir: Path, res
         if getattr(datamodule, "coverage", None):  # which demos training saw (a user's datamodule may not say)
             record["demo_coverage"] = dict(datamodule.coverage)
         train_set = getattr(datamodule, "train_dataset", None)
-        if getattr(train_set, "off_slot_frames", 0):  # window.off_slot=pair met frames off their slot
+        # window.off_slot=pair: how many frames went off their slot, 0 included (a clean stream's
+        # explicit 0 is the timing study's control, not a missing number)
+        pairs_off_slot = getattr(getattr(train_set, "augmenter", None), "off_slot", None) == "pair"
+        if pairs_off_slot or getattr(train_set, "off_slot_frames", 0):
             record["off_slot_frames"] = {"frames": int(train_set.off_slot_frames),
                                          "of": int(train_set.reference_frames)}
         write_training_record(run_dir, record)
