@@ -21,6 +21,7 @@ import torch
 
 from dabi_exp.policy import checkpoints as ckpt_module
 from dabi_exp.policy import train_policy
+from dabi_exp.policy.protocol import read_training_record
 from resume_driver import job_cfg, job_data
 
 DRIVER = Path(__file__).with_name("resume_driver.py")
@@ -34,14 +35,16 @@ def outcome(run: Path) -> dict:
     ckpts = {p.name for p in (run / "checkpoints").glob("*.ckpt")}
     sides = {p.name[: -len(".sha256")] for p in (run / "checkpoints").glob("*.sha256")}
     assert sides == ckpts, f"{run}: checkpoints and SHA-256 sidecars differ: {sorted(ckpts ^ sides)}"
+    record = read_training_record(run) if (run / "training.json").is_file() else None
     return {"metrics": (run / "metrics.csv").read_text(), "step": last["global_step"],
-            "weights": last["state_dict"], "best": best}
+            "weights": last["state_dict"], "best": best, "record": record}
 
 
 def assert_same(got: dict, want: dict, where: str) -> None:
     assert got["step"] == want["step"], where
     assert got["best"] == want["best"], where
     assert got["metrics"] == want["metrics"], f"{where}: metrics.csv differs"
+    assert got["record"] == want["record"], f"{where}: training.json differs"
     assert got["weights"].keys() == want["weights"].keys()
     for k, v in want["weights"].items():
         assert torch.equal(got["weights"][k], v), f"{where}: {k} differs"
