@@ -35,7 +35,11 @@ def outcome(run: Path) -> dict:
     ckpts = {p.name for p in (run / "checkpoints").glob("*.ckpt")}
     sides = {p.name[: -len(".sha256")] for p in (run / "checkpoints").glob("*.sha256")}
     assert sides == ckpts, f"{run}: checkpoints and SHA-256 sidecars differ: {sorted(ckpts ^ sides)}"
-    record = read_training_record(run) if (run / "training.json").is_file() else None
+    record = None  # the record, its checkpoint paths relative to the run (ref and killed runs differ)
+    if (run / "training.json").is_file():
+        record = read_training_record(run)
+        for kept in record["checkpoints"].values():
+            kept["path"] = str(Path(kept["path"]).relative_to(run))
     return {"metrics": (run / "metrics.csv").read_text(), "step": last["global_step"],
             "weights": last["state_dict"], "best": best, "record": record}
 
