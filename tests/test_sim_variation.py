@@ -271,3 +271,4 @@ def test_replay_results_record_each_trial_placement(tmp_path):
     trial = res["objects"][1]["trials"][0]
     assert trial["replayed"] == "episode_0000" and trial["replayed_object"] == "foam_ball"
     assert trial["steps"] == 10 and res["method"] == "replay"
+    assert res["provenance"]["code_version"]  # the commit that replayed, for the archive's clean check

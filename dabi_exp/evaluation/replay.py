@@ -61,6 +61,7 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
     write ``out_dir/results.json``."""
     from dabi_exp.evaluation.evaluator import check_eval_cfg, make_eval_env, trial_record
     from dabi_exp.evaluation.placements import eval_objects
+    from dabi_exp.run.provenance import provenance
     from dabi_exp.tasks.seam import default_task
 
     task = task or default_task()
@@ -78,7 +79,9 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
     stall_steps = int(round(float(stall) * camera_hz)) if stall else None
     results = {"method": method, "seed": int(seed), **task.results_fields(),
                "baseline": "blind replay of the training demos",
-               "placement_seed": eval_cfg.get("placement_seed"), "objects": []}
+               "placement_seed": eval_cfg.get("placement_seed"), "objects": [],
+               # the code that replayed (no training): so an archive can refuse uncommitted code here too
+               "provenance": provenance()}
     t0 = time.perf_counter()
     plan = evaluation_set(source_cfg, eval_cfg, seed, objects, task=task)
     try:
