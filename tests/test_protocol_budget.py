@@ -159,7 +159,7 @@ def test_off_slot_pair_records_its_count_even_when_it_is_zero(tmp_path, five_dem
 
 
 def test_epochs_run_counts_from_steps_not_from_lightnings_epoch_counter():
-    # after a resume from a mid-epoch checkpoint Lightning's current_epoch can lag the uncut run's;
+    # after a resume from the last step's checkpoint Lightning's current_epoch lags the uncut run's;
     # the record counts the passes the steps began, so a resumed job records what an uncut one does
     from dabi_exp.policy.protocol import epochs_touched
     assert [epochs_touched(s, 20, lightning_epoch=0) for s in (1, 19, 20, 21, 40, 60)] == [1, 1, 1, 2, 2, 3]

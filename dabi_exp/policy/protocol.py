@@ -78,9 +78,9 @@ class TrainingProtocol:
         return {
             "budget": budget.as_dict(),
             "optimizer_steps": steps,
-            # epochs this training touched, from its steps: Lightning's current_epoch counts the
-            # epoch a max_steps stop lands in when the run was never cut, but not always after a
-            # resume from a mid-epoch checkpoint, and a resumed job must record what an uncut one does
+            # epochs this training began, from its steps: Lightning's current_epoch counts the epoch
+            # a max_steps stop lands in when the run was never cut, but one less after a resume from
+            # the checkpoint published at that last step, and a resumed job must record what an uncut one does
             "epochs_run": epochs_touched(steps, budget.steps_per_epoch, trainer.current_epoch),
             # the same steps in passes over this method's items (equal steps, unequal epochs)
             "epochs_equivalent": round(steps / budget.steps_per_epoch, 3) if budget.steps_per_epoch else None,
