@@ -12,8 +12,9 @@ full-task success of each (method, seed):
   detectable difference);
 - secondary: the Cochran–Mantel–Haenszel test stratified by seed for the same contrasts, and, for
   ``noise`` and ``replay`` when present, the paired contrast and CMH against each trained method.
-Writes the same as JSON (atomically) with ``--out``. Exit 2 when a method of the family has fewer
-than 2 seeds, or a (method, seed) has two jobs.
+Writes the same as JSON (atomically) with ``--out``, and the primary family as a picture (each
+seed's difference, the intervals, the ±margin band, the decisions) with ``--plot``. Exit 2 when a
+method of the family has fewer than 2 seeds, or a (method, seed) has two jobs.
 """
 
 from __future__ import annotations
@@ -28,9 +29,10 @@ sys.path.insert(0, str(ROOT))
 
 from dabi_exp.formats.results import result_stages  # noqa: E402
 from dabi_exp.report.discovery import find_runs  # noqa: E402
+from dabi_exp.report.plots import render_contrast_plot  # noqa: E402
 from dabi_exp.report.seed_contrast import seed_contrast  # noqa: E402
 from dabi_exp.report.study_verdict import PRIMARY, cmh_for, primary_family  # noqa: E402
-from dabi_exp.util.atomic_io import atomic_write_text  # noqa: E402
+from dabi_exp.util.atomic_io import atomic_write_bytes, atomic_write_text  # noqa: E402
 
 SECONDARY_ARMS = ("noise", "replay")
 
@@ -61,7 +63,10 @@ def main(argv: list[str] | None = None) -> int:
                     help="a family of one contrast A - B instead of the plan's three")
     ap.add_argument("--margin", type=float, default=10.0, help="equivalence margin, points")
     ap.add_argument("--out", type=Path, default=None, help="JSON to write (default: none)")
+    ap.add_argument("--plot", type=Path, default=None, help="PNG of the primary family to write (default: none)")
     args = ap.parse_args(argv)
+    if args.plot is not None and args.plot.suffix.lower() != ".png":
+        ap.error(f"--plot {args.plot}: the picture is a PNG; give a path ending in .png")
     runs, problems = find_runs(args.dirs)
     counts, more = full_task_counts(runs)
     problems += more
@@ -87,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     report: dict = {"per_seed": {m: {str(s): list(c) for s, c in sorted(counts[m].items())} for m in methods},
                     "margin": args.margin, "primary": [], "secondary": []}
     print(f"\nprimary family ({len(family)} contrast(s), exact sign-flip over seeds, Holm over the family):")
-    for row in primary_family(success, family, margin=args.margin):
+    rows = primary_family(success, family, margin=args.margin)
+    for row in rows:
         c = row.contrast
         mdd = ""
         if row.decision == "not resolved":
@@ -120,6 +126,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is not None:
         atomic_write_text(args.out, json.dumps(report, indent=2) + "\n")
         print(f"wrote {args.out}")
+    if args.plot is not None:
+        atomic_write_bytes(args.plot, render_contrast_plot(rows, args.margin))
+        print(f"wrote {args.plot}")
     return 0
 
 

@@ -102,3 +102,32 @@ def test_the_script_exits_2_when_a_method_of_the_family_is_missing(tmp_path, cap
     first = ROOT / "docs" / "results" / "study" / "first" / "table2_equal" / "runs"
     assert study_verdict.main([str(first), "--contrast", "nearest", "no_such_method"]) == 2
     assert "needs 2+ seeds" in capsys.readouterr().err
+
+
+def test_the_script_draws_the_family_as_a_png_and_refuses_another_suffix(tmp_path, capsys):
+    first = ROOT / "docs" / "results" / "study" / "first" / "table2_equal" / "runs"
+    png = tmp_path / "verdict.png"
+    assert study_verdict.main([str(first), "--plot", str(png)]) == 0
+    assert f"wrote {png}" in capsys.readouterr().out
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    height_three = int.from_bytes(data[20:24], "big")  # IHDR: width, then height
+    one = tmp_path / "one.png"
+    assert study_verdict.main([str(first), "--contrast", "dabi", "forward", "--plot", str(one)]) == 0
+    assert int.from_bytes(one.read_bytes()[20:24], "big") < height_three  # a row per contrast
+    with pytest.raises(SystemExit):
+        study_verdict.main([str(first), "--plot", str(tmp_path / "verdict.svg")])
+    assert "give a path ending in .png" in capsys.readouterr().err
+    assert not (tmp_path / "verdict.svg").exists()
+
+
+def test_the_contrast_plot_refuses_an_empty_family_and_a_bad_margin():
+    from dabi_exp.report.plots import render_contrast_plot
+
+    rows = primary_family({"dabi": {0: 30.0, 1: 40.0, 2: 35.0}, "forward": {0: 20.0, 1: 25.0, 2: 30.0},
+                           "downsample": {0: 10.0, 1: 20.0, 2: 15.0}})
+    assert render_contrast_plot(rows, 10.0)[:4] == b"\x89PNG"
+    with pytest.raises(ValueError, match="no contrasts"):
+        render_contrast_plot([], 10.0)
+    with pytest.raises(ValueError, match="margin must be positive"):
+        render_contrast_plot(rows, 0.0)
