@@ -31,11 +31,22 @@ its checkpoint is gone, trained again from scratch; it is archived only once it 
 
 CPU seconds are those of the sweep's processes (``getrusage(RUSAGE_CHILDREN)``), so they count
 every job's work whatever ran in parallel.
+
+Two seeds can run side by side, one job at a time each, so that a seed's last long job does not
+leave a core idle (``DABI_JOBS=1`` gives each sweep one job; the study's jobs pin one torch thread,
+so their results do not depend on it):
+
+    DABI_JOBS=1 python scripts/run_study.py table2_equal --seeds 6 8 10 &
+    DABI_JOBS=1 python scripts/run_study.py table2_equal --seeds 7 9 11
+
+Each seed's archive, its cost.csv row and the re-made tables are written under one lock on
+``<sweeps>/<name>/`` so that neither run loses or half-reads the other's.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import io
 import os
@@ -50,6 +61,7 @@ sys.path.insert(0, str(ROOT))
 
 from dabi_exp.report.archive import archive_jobs, restore_jobs  # noqa: E402
 from dabi_exp.run import provenance  # noqa: E402
+from dabi_exp.run.sweep_lock import acquire  # noqa: E402
 from dabi_exp.util.atomic_io import atomic_write_text  # noqa: E402
 
 COST_FIELDS = ["seed", "part", "jobs", "tabled", "wall_s", "cpu_s", "returncode", "finished_utc", "overrides"]
@@ -161,30 +173,42 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"seed {seed}: {len(restored)} finished job(s) restored from {archived} "
                       f"({', '.join(p.name for p in restored)}); the sweep skips them", flush=True)
         rc, wall, cpu = run_seed(args.protocol, seed, sweep_dir, overrides)
-        jobs = archive_jobs(sweep_dir, runs / f"seed{seed}") if sweep_dir.is_dir() else []
-        tabled = sum(j.has_results for j in jobs)
-        # a rerun of the same part replaces its row; other parts' rows keep their cost. An attempt
-        # that did not finish (cut off, failed) spent its CPU too, and the rerun resumes its jobs:
-        # its wall and CPU time carry into the row that replaces it.
-        rows, mine = [], []
-        for r in read_cost(cost_path):
-            (mine if int(r["seed"]) == seed and r["part"] == part else rows).append(r)
-        wall += sum(float(r["wall_s"]) for r in mine if r["returncode"] != "0")
-        cpu += sum(float(r["cpu_s"]) for r in mine if r["returncode"] != "0")
-        rows.append({"seed": seed, "part": part, "jobs": len(jobs), "tabled": tabled,
-                     "wall_s": f"{wall:.0f}", "cpu_s": f"{cpu:.0f}", "returncode": rc,
-                     "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-                     "overrides": " ".join(args.set)})
-        write_cost(cost_path, rows)
-        if runs.is_dir():
-            make_tables(runs, study)
-        print(f"seed {seed}: rc {rc}, {tabled}/{len(jobs)} jobs tabled, {wall / 60:.1f} min wall, "
+        # the study's archive lock (a flock on <sweeps>/<name>/.sweep.lock, waited for): another
+        # run_study of the same study, on other seeds, archives only after this one
+        with contextlib.closing(acquire(args.sweeps / name, wait_s=3600.0)):
+            tabled, n_jobs, wall, cpu = archive_seed(seed, part, rc, wall, cpu, sweep_dir, study, args.set)
+        print(f"seed {seed}: rc {rc}, {tabled}/{n_jobs} jobs tabled, {wall / 60:.1f} min wall, "
               f"{cpu / 3600:.2f} CPU h; tables in {study}", flush=True)
     rows = read_cost(cost_path)
     if rows:
         print(f"{name}: {len({r['seed'] for r in rows})} seed(s), {sum(float(r['wall_s']) for r in rows) / 3600:.2f} h wall, "
               f"{sum(float(r['cpu_s']) for r in rows) / 3600:.2f} CPU h ({cost_path})")
     return 0
+
+
+def archive_seed(seed: int, part: str, rc: int, wall: float, cpu: float, sweep_dir: Path, study: Path,
+                 extra: list[str]) -> tuple[int, int, float, float]:
+    """Copy the seed's finished jobs to ``study/runs``, write its cost.csv row and re-make the
+    tables; returns (jobs tabled, jobs, the row's wall s, the row's CPU s)."""
+    runs, cost_path = study / "runs", study / "cost.csv"
+    jobs = archive_jobs(sweep_dir, runs / f"seed{seed}") if sweep_dir.is_dir() else []
+    tabled = sum(j.has_results for j in jobs)
+    # a rerun of the same part replaces its row; other parts' rows keep their cost. An attempt
+    # that did not finish (cut off, failed) spent its CPU too, and the rerun resumes its jobs:
+    # its wall and CPU time carry into the row that replaces it.
+    rows, mine = [], []
+    for r in read_cost(cost_path):
+        (mine if int(r["seed"]) == seed and r["part"] == part else rows).append(r)
+    wall += sum(float(r["wall_s"]) for r in mine if r["returncode"] != "0")
+    cpu += sum(float(r["cpu_s"]) for r in mine if r["returncode"] != "0")
+    rows.append({"seed": seed, "part": part, "jobs": len(jobs), "tabled": tabled,
+                 "wall_s": f"{wall:.0f}", "cpu_s": f"{cpu:.0f}", "returncode": rc,
+                 "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                 "overrides": " ".join(extra)})
+    write_cost(cost_path, rows)
+    if runs.is_dir():
+        make_tables(runs, study)
+    return tabled, len(jobs), wall, cpu
 
 
 if __name__ == "__main__":

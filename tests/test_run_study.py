@@ -161,3 +161,44 @@ def test_a_checkout_with_uncommitted_changes_is_refused_before_any_job(tmp_path,
     with pytest.raises(SystemExit, match="uncommitted changes"):
         rs.main(["table2_x", "--seeds", "0", "--out", str(tmp_path / "study"), "--sweeps", str(tmp_path / "s")])
     assert calls == [] and not (tmp_path / "study").exists()
+
+
+def test_runs_side_by_side_archive_one_at_a_time_and_keep_every_row(tmp_path):
+    import threading
+    import time
+
+    from dabi_exp.run.sweep_lock import acquire
+
+    rs = load_script()
+
+    def fake_sweep(protocol, seed, sweep_dir, overrides):
+        make_job(sweep_dir, f"dabi_s{seed}_0", ["augment=dabi", f"seed={seed}"],
+                 results("dabi", seed, {"foam_ball": [seed % 2, 5]}))
+        return 0, 1.0, 2.0
+
+    rs.run_seed = fake_sweep
+    out, sweeps = tmp_path / "study", tmp_path / "sweeps"
+    cost = out / "table2_x" / "cost.csv"
+
+    def run(seeds):
+        rs.main(["table2_x", "--seeds", *map(str, seeds), "--out", str(out), "--sweeps", str(sweeps)])
+
+    # another run holds the study's archive lock: this one's seed is swept but waits to archive
+    held = acquire(sweeps / "table2_x")
+    waiting = threading.Thread(target=run, args=([0],))
+    waiting.start()
+    time.sleep(1.0)
+    assert waiting.is_alive() and not cost.exists()
+    held.close()
+    waiting.join(timeout=120)
+    assert not waiting.is_alive() and cost.is_file()
+    # two runs at once, each with its own seeds: no cost row and no archived job is lost
+    both = [threading.Thread(target=run, args=(seeds,)) for seeds in ([1, 3], [2, 4])]
+    for t in both:
+        t.start()
+    for t in both:
+        t.join(timeout=300)
+    with open(cost, newline="") as f:
+        assert sorted(int(r["seed"]) for r in csv.DictReader(f)) == [0, 1, 2, 3, 4]
+    assert sorted(p.name for p in (out / "table2_x" / "runs").iterdir()) == [f"seed{s}" for s in range(5)]
+    assert (out / "table2_x" / "summary.csv").read_text().count("dabi") >= 1
