@@ -97,3 +97,12 @@ def test_sim_fixed_is_the_scene_before_variation():
     assert varied.scene.cabinet_jitter > 0 and varied.camera.latency_s > 0
     # everything else is the same sim
     assert fixed.control == varied.control and fixed.image == varied.image and fixed.kind == "sim"
+
+
+@pytest.mark.parametrize("experiment", ["table2_smoke", "table2_quick", "table2_equal", "table2_act",
+                                        "calibrate_see", "wipe_see"])
+def test_dabi_jobs_sets_the_parallel_jobs_of_every_local_experiment(experiment, monkeypatch):
+    monkeypatch.delenv("DABI_JOBS", raising=False)
+    assert make_cfg([f"experiment={experiment}"]).hydra.launcher.n_jobs == 2  # one job per core here
+    monkeypatch.setenv("DABI_JOBS", "1")  # run_study seeds side by side, one job each
+    assert make_cfg([f"experiment={experiment}"]).hydra.launcher.n_jobs == 1

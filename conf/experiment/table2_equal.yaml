@@ -48,8 +48,6 @@ eval:
 threads: 1
 
 hydra:
-  launcher:
-    n_jobs: 2             # one job per core, one torch thread each (threads=1)
   sweeper:
     params:
       # the primary three first, then the blind floor (no training), then the noise control: a seed

@@ -46,8 +46,6 @@ eval:
 threads: 1
 
 hydra:
-  launcher:
-    n_jobs: 2             # one job per core; the first records the demos on both cores meanwhile
   sweeper:
     params:
       augment: downsample,dabi,replay  # replay: the blind floor (no training)

@@ -44,7 +44,5 @@ eval:
 threads: 1
 
 hydra:
-  launcher:
-    n_jobs: 2
   sweep:
     dir: outputs/sweeps/wipe_see/${now:%Y-%m-%d_%H-%M-%S}
