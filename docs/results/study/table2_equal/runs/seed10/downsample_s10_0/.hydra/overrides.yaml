@@ -1,0 +1,3 @@
+- augment=downsample
+- experiment=table2_equal
+- seed=10
