@@ -301,3 +301,15 @@ data:
   split: episodes
   sampling: frames
   num_workers: 0
+training_run:
+  budget:
+    budget: steps
+    epochs: null
+    max_steps: 12000
+    sampling: frames
+    epoch_items: 61073
+    steps_per_epoch: 7635
+    planned_steps: 12000
+  optimizer_steps: 12000
+  epochs_run: 2
+  epochs_equivalent: 1.572
