@@ -130,22 +130,10 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     journal = None
     finished: dict[int, dict] = {}
     if weights_id is not None:
-        from omegaconf import OmegaConf
+        from dabi_exp.evaluation.trial_journal import open_journal
 
-        from dabi_exp.evaluation.trial_journal import TrialJournal, fingerprint
-
-        def plain(c):
-            return OmegaConf.to_container(c, resolve=True) if OmegaConf.is_config(c) else c
-
-        # what the rollouts depend on; video_trials only adds files, device/envs change rounding
-        ev = {k: v for k, v in plain(eval_cfg).items() if k != "video_trials"}
-        journal = TrialJournal(out_dir, fingerprint({"weights": weights_id, "method": method, "seed": int(seed),
-                                                     "task": task.name, "source": plain(source_cfg), "eval": ev}))
-        finished = journal.load()
-        if finished:
-            log.info("Evaluation: %d of %d trials already finished in %s; rolling out the other %d",
-                     len(finished), len(specs), journal.dir, len(specs) - len(finished))
-        journal.start()
+        journal, finished = open_journal(out_dir, {"weights": weights_id, "method": method, "seed": int(seed),
+                                                   "task": task.name}, source_cfg, eval_cfg, len(specs))
     entries: dict[int, dict] = dict(finished)
 
     def record_done(index: int, outcome) -> None:

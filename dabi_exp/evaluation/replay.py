@@ -6,16 +6,22 @@ No image and no state is used, so whatever this completes, a policy can complete
 looking. Trial ``t`` of object ``o`` replays the ``t``-th demo of ``o`` (cycling), or, for an object
 without demos (the untrained ones), the ``t``-th demo of all (cycling). Results go to the same
 ``results.json`` schema as a policy's, with the replayed episode named per trial.
+
+Like a policy's evaluation, each finished trial is journaled as it ends (``trial_journal.py``) and
+a preemption signal stops the replay before the next trial, so a cut replay job resumes with only
+the trials it lacks.
 """
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import time
 from pathlib import Path
 
 import numpy as np
 from omegaconf import DictConfig
+from tqdm import tqdm
 
 from dabi_exp.evaluation.placements import evaluation_set
 from dabi_exp.evaluation.rollout import run_trial
@@ -55,12 +61,25 @@ def demo_for_trial(episodes: list[Episode], object_name: str, trial: int) -> Epi
     return pool[trial % len(pool)]
 
 
+def demos_digest(episodes: list[Episode]) -> str:
+    """SHA-256 of the replayed demos in order (name, object, leader stream): what a replay's
+    actions come from, as a checkpoint's hash is for a policy's."""
+    h = hashlib.sha256()
+    for ep in episodes:
+        h.update(f"{getattr(ep, 'name', '')}|{ep.meta.get('object')}|".encode("utf-8"))
+        leader = np.ascontiguousarray(np.asarray(ep.leader, dtype=np.float32))
+        h.update(str(leader.shape).encode("utf-8") + leader.tobytes())
+    return h.hexdigest()
+
+
 def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: DictConfig,
                     out_dir: str | Path, method: str, seed: int, task=None) -> dict:
     """Replay ``episodes`` on the evaluation set in the task's env (default: Put-in-Drawer) and
     write ``out_dir/results.json``."""
     from dabi_exp.evaluation.evaluator import check_eval_cfg, make_eval_env, trial_record
     from dabi_exp.evaluation.placements import eval_objects
+    from dabi_exp.evaluation.trial_journal import open_journal
+    from dabi_exp.run import preemption
     from dabi_exp.run.provenance import provenance
     from dabi_exp.tasks.seam import default_task
 
@@ -83,27 +102,41 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
                # the code that replayed (no training): so an archive can refuse uncommitted code here too
                "provenance": provenance()}
     t0 = time.perf_counter()
-    plan = evaluation_set(source_cfg, eval_cfg, seed, objects, task=task)
+    out_dir = Path(out_dir)
+    plan = evaluation_set(source_cfg, eval_cfg, seed, objects, task=task)  # object-major
+    journal, finished = open_journal(out_dir, {"replayed_demos": demos_digest(episodes), "method": method,
+                                               "seed": int(seed), "task": task.name},
+                                     source_cfg, eval_cfg, len(plan))
+    records = {index: entry["record"] for index, entry in finished.items()}
+    bar = tqdm(total=len(plan), initial=len(records), desc=f"replay {method}", unit="trial")
     try:
-        for name in objects:
-            obj = task.objects[name]
-            entry = {"object": name, "trained": obj.trained, "label": obj.label, "trials": []}
-            for spec in (t for t in plan if t.object_name == name):
-                demo = demo_for_trial(episodes, name, spec.trial)
-                policy = ReplayPolicy(demo, ratio)
-                # A demo replayed to its end needs no stall limit shorter than the demo itself.
-                outcome = run_trial(env, policy, None, name, spec.seed, max_steps,
-                                    None if stall_steps is None else max(stall_steps, len(policy.actions)),
-                                    stage_order=task.stages)
-                entry["trials"].append({**trial_record(outcome, {"trial": spec.trial, "placement": spec.placement}),
-                                        "replayed": policy.name,
-                                        "replayed_object": str(demo.meta.get("object"))})
-            results["objects"].append(entry)
+        for index, spec in enumerate(plan):
+            if index in records:
+                continue
+            # a preemption signal stops the replay between trials (the finished ones are journaled)
+            preemption.check(f"{len(records)} of {len(plan)} trials are journaled in {journal.dir}")
+            demo = demo_for_trial(episodes, spec.object_name, spec.trial)
+            policy = ReplayPolicy(demo, ratio)
+            # A demo replayed to its end needs no stall limit shorter than the demo itself.
+            outcome = run_trial(env, policy, None, spec.object_name, spec.seed, max_steps,
+                                None if stall_steps is None else max(stall_steps, len(policy.actions)),
+                                stage_order=task.stages)
+            records[index] = {**trial_record(outcome, {"trial": spec.trial, "placement": spec.placement}),
+                              "replayed": policy.name, "replayed_object": str(demo.meta.get("object"))}
+            journal.write(index, spec.object_name, spec.trial, records[index], [])
+            bar.update()
+        bar.close()
     finally:
         env.close()
+    for name in objects:
+        obj = task.objects[name]
+        results["objects"].append({"object": name, "trained": obj.trained, "label": obj.label,
+                                   "trials": [records[i] for i, spec in enumerate(plan)
+                                              if spec.object_name == name]})
     wall = time.perf_counter() - t0
     results["timing"] = {"wall_seconds": round(wall, 2)}
-    write_results(results, Path(out_dir) / "results.json")
+    write_results(results, out_dir / "results.json")
+    journal.clear()  # results.json holds every trial now
     n = sum(len(o["trials"]) for o in results["objects"])
     full = sum(t["stages"][task.stages[-1]] for o in results["objects"] for t in o["trials"])
     log.info("Blind replay: %d/%d trials complete the task (%.1f s)", full, n, wall)

@@ -1,7 +1,8 @@
 """Per-trial records of an evaluation in progress, so a killed evaluation reruns only what it lacks.
 
-``<out_dir>/trials/`` holds ``journal.json`` (a fingerprint of what the rollouts depend on: the
-checkpoint's SHA-256, method, seed, task, the env's source config and the ``eval`` config) and one
+``<out_dir>/trials/`` holds ``journal.json`` (a fingerprint of what the rollouts depend on: what the
+actions come from (the checkpoint's SHA-256, or the replayed demos' digest for the blind replay),
+method, seed, task, the env's source config and the ``eval`` config) and one
 file per finished trial, each written atomically the moment the trial ends. A rerun with the same
 fingerprint loads those trials and rolls out only the others; trials are independent (each one's
 world is rebuilt from its seed), so the final ``results.json`` equals an uninterrupted one,
@@ -27,6 +28,27 @@ JOURNAL_DIR, JOURNAL_FILE, FORMAT = "trials", "journal.json", "dabi-trials/1"
 def fingerprint(parts: dict[str, Any]) -> str:
     text = json.dumps(parts, sort_keys=True, default=str, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def open_journal(out_dir: str | Path, actions_from: dict[str, Any], source_cfg, eval_cfg,
+                 n_trials: int) -> tuple["TrialJournal", dict[int, dict]]:
+    """The journal of the evaluation that writes ``out_dir/results.json``, started, and the trials
+    it already holds (by index in the evaluation set). ``actions_from`` names what the actions come
+    from and the method, seed and task; the source and eval configs complete the fingerprint."""
+    from omegaconf import OmegaConf
+
+    def plain(c):
+        return OmegaConf.to_container(c, resolve=True) if OmegaConf.is_config(c) else c
+
+    # what the rollouts depend on; video_trials only adds files, device/envs change rounding
+    ev = {k: v for k, v in plain(eval_cfg).items() if k != "video_trials"}
+    journal = TrialJournal(out_dir, fingerprint({**actions_from, "source": plain(source_cfg), "eval": ev}))
+    finished = journal.load()
+    if finished:
+        log.info("Evaluation: %d of %d trials already finished in %s; rolling out the other %d",
+                 len(finished), n_trials, journal.dir, n_trials - len(finished))
+    journal.start()
+    return journal, finished
 
 
 def _name(index: int, obj: str, trial: int) -> str:
