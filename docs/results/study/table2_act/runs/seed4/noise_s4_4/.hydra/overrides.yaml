@@ -1,0 +1,3 @@
+- augment=noise
+- experiment=table2_act
+- seed=4
