@@ -304,3 +304,15 @@ data:
   split: copies
   sampling: episodes
   num_workers: 0
+training_run:
+  budget:
+    budget: epochs
+    epochs: 300
+    max_steps: 2000
+    sampling: episodes
+    epoch_items: 320
+    steps_per_epoch: 40
+    planned_steps: 12000
+  optimizer_steps: 12000
+  epochs_run: 300
+  epochs_equivalent: 300.0
