@@ -1,0 +1,3 @@
+- augment=downsample
+- experiment=table2_act
+- seed=11
