@@ -6,13 +6,20 @@ scripts/study_verdict.py on that protocol's raw files gives exactly that verdict
 
 from __future__ import annotations
 
+import json
+import sys
 from pathlib import Path
 
 import pytest
 
+from dabi_exp.report.study_verdict import PRIMARY
 from dabi_exp.table import main as table_main
 
-STUDY = Path(__file__).resolve().parents[1] / "docs" / "results" / "study"
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+import study_verdict  # noqa: E402
+
+STUDY = ROOT / "docs" / "results" / "study"
 ARCHIVES = sorted(p.parent for pattern in ("*/runs", "first/*/runs") for p in STUDY.glob(pattern)
                   if (p.parent / "summary.csv").is_file())
 
@@ -30,29 +37,16 @@ def test_the_committed_tables_are_remade_exactly_from_the_raw_files(study, tmp_p
 VERDICTS = sorted(p.parent for p in STUDY.glob("*/verdict.json"))
 
 
-def _load_study_verdict():
-    import importlib.util
-    path = STUDY.parents[2] / "scripts" / "study_verdict.py"
-    spec = importlib.util.spec_from_file_location("study_verdict_script", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.mark.skipif(not VERDICTS, reason="no verdict committed yet")
 @pytest.mark.parametrize("study", VERDICTS, ids=[p.name for p in VERDICTS])
 def test_the_committed_verdict_is_remade_exactly_from_the_raw_files(study, tmp_path, capsys):
-    import json
-
-    from dabi_exp.report.study_verdict import PRIMARY
-
     committed = json.loads((study / "verdict.json").read_text())
     family = [(row["a"], row["b"]) for row in committed["primary"]]
     args = [str(study / "runs"), "--out", str(tmp_path / "verdict.json"), "--margin", str(committed["margin"])]
     if tuple(family) != PRIMARY:  # the timing study's family of one
         assert len(family) == 1, f"{study.name}/verdict.json: a family is the plan's three or one contrast"
         args += ["--contrast", *family[0]]
-    assert _load_study_verdict().main(args) == 0
+    assert study_verdict.main(args) == 0
     printed = capsys.readouterr().out
     assert (tmp_path / "verdict.json").read_text() == (study / "verdict.json").read_text(), \
         f"{study.name}/verdict.json differs from what scripts/study_verdict.py makes of {study.name}/runs"
