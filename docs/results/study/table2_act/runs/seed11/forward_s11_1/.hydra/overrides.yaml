@@ -1,0 +1,3 @@
+- augment=forward
+- experiment=table2_act
+- seed=11
