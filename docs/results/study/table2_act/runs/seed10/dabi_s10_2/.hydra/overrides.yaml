@@ -1,0 +1,3 @@
+- augment=dabi
+- experiment=table2_act
+- seed=10
