@@ -21,7 +21,7 @@ hydra:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
     params:
-      augment: downsample,forward,dabi
+      augment: downsample,forward,dabi,replay
   help:
     app_name: ${hydra.job.name}
     header: '${hydra.help.app_name} is powered by Hydra.
@@ -128,7 +128,7 @@ hydra:
   overrides:
     hydra:
     - hydra.sweep.dir=/work/runtree6/outputs/study/table2_act/seed10
-    - hydra.sweeper.params.augment='downsample,forward,dabi'
+    - hydra.sweeper.params.augment='downsample,forward,dabi,replay'
     - hydra.mode=MULTIRUN
     task:
     - experiment=table2_act

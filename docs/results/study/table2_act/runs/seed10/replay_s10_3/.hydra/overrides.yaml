@@ -1,0 +1,3 @@
+- augment=replay
+- experiment=table2_act
+- seed=10
