@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         out = Path.cwd()
 
-    collection = collect(args.dirs)
+    collection = collect(args.dirs, relative_to=out)
     if collection.empty:
         print("error: no job could be tabled (no valid eval/results.json found in "
               f"{', '.join(map(str, args.dirs))})", file=sys.stderr)

@@ -52,3 +52,30 @@ def test_python_dash_m_exit_codes(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "dabi_exp.table", str(tmp_path / "nope")], env=env,
                          check=False, capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "nope" in bad.stderr
+
+
+def test_failed_job_lines_do_not_depend_on_how_the_dirs_were_spelled(tmp_path, monkeypatch, capsys):
+    # a study archive: <study>/runs/<sweep>, tabled into <study>; once by the runner with absolute
+    # paths, once re-made by hand with relative ones from the repository root
+    study = tmp_path / "repo" / "docs" / "study"
+    make_sweep(study / "runs")
+    assert main([str((study / "runs").resolve()), "--out", str(study.resolve())]) == 0
+    by_runner = {n: (study / n).read_text() for n in ("table2.md", "table2.tex")}
+    monkeypatch.chdir(tmp_path / "repo")
+    assert main(["docs/study/runs", "--out", "docs/study"]) == 0
+    capsys.readouterr()
+    for name, text in by_runner.items():
+        assert (study / name).read_text() == text, name
+    md = by_runner["table2.md"]
+    assert "- runs/sweep/my_aug_s1_3 (augment=my_aug seed=1): no eval/results.json" in md
+    assert str(tmp_path) not in md and "docs/study" not in md
+
+
+def test_shown_path_is_relative_to_the_table_folder_when_given(tmp_path):
+    from dabi_exp.report.discovery import shown_path
+
+    job = tmp_path / "runs" / "seed4" / "dabi_s4_0"
+    assert shown_path(job) == str(job)
+    assert shown_path(job, tmp_path) == os.path.join("runs", "seed4", "dabi_s4_0")
+    assert shown_path(tmp_path / "elsewhere", tmp_path / "out") == os.path.join("..", "elsewhere")
+    assert shown_path(tmp_path, tmp_path) == str(tmp_path)  # never a bare "."

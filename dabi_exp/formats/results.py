@@ -184,18 +184,20 @@ def write_results(results: dict, path) -> Path:
     return path
 
 
-def load_results(path) -> dict:
-    """Read and validate a results.json. Raises ValueError naming the file on any problem
-    (unreadable, not JSON, schema), FileNotFoundError if it does not exist."""
+def load_results(path, where: str | None = None) -> dict:
+    """Read and validate a results.json. Raises ValueError naming the file (as ``where`` when
+    given, e.g. relative to a table's folder) on any problem (unreadable, not JSON, schema),
+    FileNotFoundError if it does not exist."""
     path = Path(path)
+    where = str(path) if where is None else where
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise
     except (OSError, UnicodeDecodeError) as e:
-        raise ValueError(f"{path}: cannot read: {e}") from e
+        raise ValueError(f"{where}: cannot read: {e}") from e
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not valid JSON: {e}") from e
-    return validate_results(data, where=str(path))
+        raise ValueError(f"{where}: not valid JSON: {e}") from e
+    return validate_results(data, where=where)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS, OBJECTS
 from dabi_exp.report.checkpoints import CurvePoint, load_curve_points
-from dabi_exp.report.discovery import Run, find_runs
+from dabi_exp.report.discovery import Run, find_runs, shown_path
 from dabi_exp.report.seeds import SeedStatistics, seed_statistics
 from dabi_exp.formats.results import STAGES, result_stages
 from dabi_exp.tasks.seam import load_paper_table
@@ -150,15 +150,19 @@ class Collection:
         return not self.runs
 
 
-def collect(dirs: Iterable) -> Collection:
+def collect(dirs: Iterable, relative_to: Path | None = None) -> Collection:
     """Aggregate run dirs, sweep dirs (or results.json files) into a :class:`Collection`.
+
+    ``relative_to``: the folder the tables will be written to; the problem lines then name paths
+    relative to it, so a table re-made from another working dir, or from the dirs spelled
+    absolute instead of relative, has the same lines.
 
     Never raises for bad or missing input: a missing dir, a job without results, an invalid
     results.json, or a job listed in multirun.yaml without a job dir becomes a line in
     ``problems`` (which dir, why) and everything else is still tabled.
     """
-    col = build_collection(*find_runs(dirs))
-    col.checkpoints, checkpoint_problems = load_curve_points(col.runs)
+    col = build_collection(*find_runs(dirs, relative_to), relative_to=relative_to)
+    col.checkpoints, checkpoint_problems = load_curve_points(col.runs, relative_to)
     col.problems += checkpoint_problems
     return col
 
@@ -166,7 +170,7 @@ def collect(dirs: Iterable) -> Collection:
 # --------------------------------------------------------------------------- numbers
 
 
-def errored_trials_note(run: Run) -> str | None:
+def errored_trials_note(run: Run, relative_to: Path | None = None) -> str | None:
     """A line naming the trials of ``run`` that a sim exception ended (they are tabled as failed
     at the stage reached, so the reader must know how many there were)."""
     errors = [t["error"] for e in run.data["objects"] for t in e["trials"] if t.get("error")]
@@ -175,7 +179,7 @@ def errored_trials_note(run: Run) -> str | None:
         return None
     total = sum(len(e["trials"]) for e in run.data["objects"])
     first = f"; first: {errors[0]}" if errors else ""
-    return (f"{run.job_dir} (method {run.method!r} seed {run.seed}): {n} of {total} trials ended by "
+    return (f"{shown_path(run.job_dir, relative_to)} (method {run.method!r} seed {run.seed}): {n} of {total} trials ended by "
             f"an exception in a sim step, tabled as failed at the stage reached{first}")
 
 
@@ -199,7 +203,8 @@ def _label(obj: str, entry: dict) -> str:
     return OBJECTS[obj].label if obj in OBJECTS else obj
 
 
-def build_collection(runs: list[Run], problems: list[str] | None = None) -> Collection:
+def build_collection(runs: list[Run], problems: list[str] | None = None,
+                     relative_to: Path | None = None) -> Collection:
     """Compute every number of the tables from valid runs (all of one task: runs of another
     task than the first run's are named in the problems and left out)."""
     problems = list(problems or [])
@@ -209,7 +214,7 @@ def build_collection(runs: list[Run], problems: list[str] | None = None) -> Coll
     for run in runs:
         other = _task_of(run)
         if other[0] != name or other[2] != stages:
-            problems.append(f"{run.job_dir}: task {other[0]!r} (stages {list(other[2])}) differs from "
+            problems.append(f"{shown_path(run.job_dir, relative_to)}: task {other[0]!r} (stages {list(other[2])}) differs from "
                             f"the first run's task {name!r} (stages {list(stages)}); not tabled")
         else:
             kept.append(run)
@@ -245,15 +250,15 @@ def build_collection(runs: list[Run], problems: list[str] | None = None) -> Coll
         key = (run.method, run.seed)
         if key in seen_pairs:
             problems.append(
-                f"{run.job_dir}: method {run.method!r} seed {run.seed} also in "
-                f"{seen_pairs[key]}; both are tabled as separate replicates (the seed "
+                f"{shown_path(run.job_dir, relative_to)}: method {run.method!r} seed {run.seed} "
+                f"also in {shown_path(seen_pairs[key], relative_to)}; both are tabled as separate replicates (the seed "
                 "statistics pool their trials into that one seed)"
             )
         else:
             seen_pairs[key] = run.job_dir
 
     for run in runs:
-        note = errored_trials_note(run)
+        note = errored_trials_note(run, relative_to)
         if note:
             problems.append(note)
     col = Collection(runs=list(runs), problems=problems, methods=methods, task=name, task_title=title,

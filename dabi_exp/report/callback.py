@@ -61,7 +61,7 @@ def write_sweep_tables(sweep_dir, quiet: bool = False) -> dict[str, Path] | None
             log.warning("Table II: sweep dir %s does not exist; no table written", sweep_dir)
             return None
         with _sweep_lock(sweep_dir):
-            collection = collect([sweep_dir])
+            collection = collect([sweep_dir], relative_to=sweep_dir)
             paths = write_tables(collection, sweep_dir)
         if not quiet:
             log.info("Table II for %s:\n%s", sweep_dir, format_markdown(collection))

@@ -26,13 +26,10 @@ import csv
 import io
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from dabi_exp.report.seeds import MethodSeeds, SeedCount, format_pct, full_task_counts, method_seeds
 from dabi_exp.formats.results import RESULTS_RELPATH, load_results
-
-if TYPE_CHECKING:
-    from dabi_exp.report.discovery import Run
+from dabi_exp.report.discovery import Run, shown_path
 
 CHECKPOINT_STEP = "checkpoint_step"
 OPTIMIZER_STEPS = "steps"
@@ -81,16 +78,21 @@ def _point(data: dict, step: int, path: Path, primary: bool) -> CurvePoint:
                       path=path, primary=primary)
 
 
-def load_curve_points(runs: list[Run]) -> tuple[list[CurvePoint], list[str]]:
+def load_curve_points(runs: list[Run], relative_to: Path | None = None) -> tuple[list[CurvePoint], list[str]]:
     """Every checkpoint's full-task counts of the tabled runs, and the problems found (a
     checkpoint's results invalid, without checkpoint_step, of another method or seed, or a step
-    given twice in one run with other numbers: the primary wins, else the first path)."""
+    given twice in one run with other numbers: the primary wins, else the first path); paths are
+    named relative to ``relative_to`` when given (see :func:`~.discovery.shown_path`)."""
+
+    def name(path: Path) -> str:
+        return shown_path(path, relative_to)
+
     points: list[CurvePoint] = []
     problems: list[str] = []
     for run in runs:
         mine: dict[int, CurvePoint] = {}
         try:
-            step = primary_step(run.data, run.path)
+            step = primary_step(run.data, name(run.path))
         except ValueError as e:
             problems.append(f"{e}; left off the budget curve")
             step = None
@@ -98,19 +100,19 @@ def load_curve_points(runs: list[Run]) -> tuple[list[CurvePoint], list[str]]:
             mine[step] = _point(run.data, step, run.path, primary=True)
         for path in checkpoint_results_paths(run.path):
             try:
-                data = load_results(path)
-                step = training_step(data, CHECKPOINT_STEP, path)
+                data = load_results(path, name(path))
+                step = training_step(data, CHECKPOINT_STEP, name(path))
             except (ValueError, OSError) as e:
-                problems.append(f"{path}: invalid checkpoint results: {e}")
+                problems.append(f"{name(path)}: invalid checkpoint results: {e}")
                 continue
             if step is None:
-                problems.append(f"{path}: no '{CHECKPOINT_STEP}' (needed beside the primary "
-                                f"{run.path}); left off the budget curve")
+                problems.append(f"{name(path)}: no '{CHECKPOINT_STEP}' (needed beside the primary "
+                                f"{name(run.path)}); left off the budget curve")
                 continue
             if (data["method"], data["seed"]) != (run.method, run.seed):
                 problems.append(
-                    f"{path}: method {data['method']!r} seed {data['seed']} differs from the "
-                    f"run's primary {run.path} (method {run.method!r} seed {run.seed}); left off"
+                    f"{name(path)}: method {data['method']!r} seed {data['seed']} differs from the "
+                    f"run's primary {name(run.path)} (method {run.method!r} seed {run.seed}); left off"
                 )
                 continue
             if step in mine:
@@ -119,7 +121,7 @@ def load_curve_points(runs: list[Run]) -> tuple[list[CurvePoint], list[str]]:
                 # the primary's step repeated with the same counts is a plain copy: no problem
                 if not other.primary or (again.successes, again.trials) != (other.successes,
                                                                             other.trials):
-                    problems.append(f"{path}: checkpoint_step {step} also in {other.path} with "
+                    problems.append(f"{name(path)}: checkpoint_step {step} also in {name(other.path)} with "
                                     "other numbers; using the latter")
                 continue
             mine[step] = _point(data, step, path, primary=False)

@@ -9,6 +9,7 @@ the runs found are :mod:`dabi_exp.report.aggregate`'s job.
 from __future__ import annotations
 
 import itertools
+import os
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -113,9 +114,23 @@ def _expected_jobs(sweep: Path) -> list[list[str]] | None:
         return None
 
 
-def _describe(job: Path) -> str:
+def shown_path(path: Path, relative_to: Path | None = None) -> str:
+    """How a problem line names ``path``: relative to ``relative_to`` when given (the folder the
+    tables are written to, so their lines read the same whether the dirs were given absolute or
+    relative, from whatever working dir), else as given."""
+    if relative_to is None:
+        return str(path)
+    try:
+        shown = os.path.relpath(Path(path).resolve(), Path(relative_to).resolve())
+    except ValueError:  # another drive (Windows): no relative path exists
+        return str(path)
+    return str(path) if shown == os.curdir else shown  # "." would name nothing to a reader
+
+
+def _describe(job: Path, relative_to: Path | None) -> str:
     overrides = _job_overrides(job)
-    return f"{job} ({' '.join(overrides)})" if overrides else str(job)
+    name = shown_path(job, relative_to)
+    return f"{name} ({' '.join(overrides)})" if overrides else name
 
 
 JOB_ERROR_NAME = ".job_error.txt"  # the job process's failure, written by dabi_exp.run.job_process
@@ -152,25 +167,27 @@ def _why_no_results_base(job: Path) -> str:
     )
 
 
-def _load_job(job: Path, root: Path, runs: list[Run], problems: list[str], seen: set) -> None:
+def _load_job(job: Path, runs: list[Run], problems: list[str], seen: set,
+              relative_to: Path | None) -> None:
     path = job / RESULTS_RELPATH
     key = path.resolve()
     if key in seen:
         return
     seen.add(key)
     if not path.is_file():
-        problems.append(f"{_describe(job)}: {_why_no_results(job)}")
+        problems.append(f"{_describe(job, relative_to)}: {_why_no_results(job)}")
         return
     try:
-        data = load_results(path)
+        data = load_results(path, shown_path(path, relative_to))
     except (ValueError, OSError) as e:
-        problems.append(f"{_describe(job)}: invalid results: {e}")
+        problems.append(f"{_describe(job, relative_to)}: invalid results: {e}")
         return
     runs.append(Run(path=path, job_dir=job, method=data["method"], seed=data["seed"], data=data))
 
 
-def find_runs(dirs: Iterable) -> tuple[list[Run], list[str]]:
-    """The valid results of run dirs, sweep dirs (or results.json files), and the problems found.
+def find_runs(dirs: Iterable, relative_to: Path | None = None) -> tuple[list[Run], list[str]]:
+    """The valid results of run dirs, sweep dirs (or results.json files), and the problems found
+    (naming paths relative to ``relative_to`` when given, see :func:`shown_path`).
 
     Never raises for bad or missing input: a missing dir, a job without results, an invalid
     results.json, or a job listed in multirun.yaml without a job dir becomes a line in
@@ -181,33 +198,34 @@ def find_runs(dirs: Iterable) -> tuple[list[Run], list[str]]:
     seen: set = set()
     for d in dirs:
         d = Path(d)
+        name = shown_path(d, relative_to)
         if not d.exists():
-            problems.append(f"{d}: does not exist")
+            problems.append(f"{name}: does not exist")
             continue
         if d.is_file():
             if d.name == RESULTS_RELPATH.name and d.parent.name == RESULTS_RELPATH.parent.name:
-                _load_job(d.parent.parent, d.parent.parent, runs, problems, seen)
+                _load_job(d.parent.parent, runs, problems, seen, relative_to)
             elif d.resolve() not in seen:  # a results file somewhere else
                 seen.add(d.resolve())
                 try:
-                    data = load_results(d)
+                    data = load_results(d, name)
                 except (ValueError, OSError) as e:
-                    problems.append(f"{d}: invalid results: {e}")
+                    problems.append(f"{name}: invalid results: {e}")
                 else:
                     runs.append(Run(d, d.parent, data["method"], data["seed"], data))
             continue
         if is_run_dir(d):
-            _load_job(d, d, runs, problems, seen)
+            _load_job(d, runs, problems, seen, relative_to)
             continue
         jobs = find_job_dirs(d)
         if not jobs and not (d / "multirun.yaml").is_file():
             problems.append(
-                f"{d}: neither a run dir (no {RESULTS_RELPATH.as_posix()}, .hydra/ or "
+                f"{name}: neither a run dir (no {RESULTS_RELPATH.as_posix()}, .hydra/ or "
                 "config_resolved.yaml) nor a sweep dir (no job subdirs, no multirun.yaml)"
             )
             continue
         for job in jobs:
-            _load_job(job, d, runs, problems, seen)
+            _load_job(job, runs, problems, seen, relative_to)
         expected = _expected_jobs(d)
         if expected is not None:
             present = [_job_overrides(j) for j in jobs]
@@ -218,11 +236,11 @@ def find_runs(dirs: Iterable) -> tuple[list[Run], list[str]]:
                     present_sets.remove(want)
                 else:
                     problems.append(
-                        f"{d}: job ({' '.join(job_overrides)}) listed in multirun.yaml has no "
+                        f"{name}: job ({' '.join(job_overrides)}) listed in multirun.yaml has no "
                         "job dir (not started, or lost)"
                     )
         elif not jobs:
-            problems.append(f"{d}: sweep dir has no job dirs yet")
+            problems.append(f"{name}: sweep dir has no job dirs yet")
     return runs, problems
 
 
