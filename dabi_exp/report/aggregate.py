@@ -179,8 +179,9 @@ def errored_trials_note(run: Run, relative_to: Path | None = None) -> str | None
         return None
     total = sum(len(e["trials"]) for e in run.data["objects"])
     first = f"; first: {errors[0]}" if errors else ""
-    return (f"{shown_path(run.job_dir, relative_to)} (method {run.method!r} seed {run.seed}): {n} of {total} trials ended by "
-            f"an exception in a sim step, tabled as failed at the stage reached{first}")
+    return (f"{shown_path(run.job_dir, relative_to)} (method {run.method!r} seed {run.seed}): "
+            f"{n} of {total} trials ended by an exception in a sim step, tabled as failed at the "
+            f"stage reached{first}")
 
 
 def _pct(k: int, n: int) -> float:
@@ -214,8 +215,9 @@ def build_collection(runs: list[Run], problems: list[str] | None = None,
     for run in runs:
         other = _task_of(run)
         if other[0] != name or other[2] != stages:
-            problems.append(f"{shown_path(run.job_dir, relative_to)}: task {other[0]!r} (stages {list(other[2])}) differs from "
-                            f"the first run's task {name!r} (stages {list(stages)}); not tabled")
+            problems.append(f"{shown_path(run.job_dir, relative_to)}: task {other[0]!r} "
+                            f"(stages {list(other[2])}) differs from the first run's task {name!r} "
+                            f"(stages {list(stages)}); not tabled")
         else:
             kept.append(run)
     runs = kept
@@ -251,8 +253,8 @@ def build_collection(runs: list[Run], problems: list[str] | None = None,
         if key in seen_pairs:
             problems.append(
                 f"{shown_path(run.job_dir, relative_to)}: method {run.method!r} seed {run.seed} "
-                f"also in {shown_path(seen_pairs[key], relative_to)}; both are tabled as separate replicates (the seed "
-                "statistics pool their trials into that one seed)"
+                f"also in {shown_path(seen_pairs[key], relative_to)}; both are tabled as separate "
+                "replicates (the seed statistics pool their trials into that one seed)"
             )
         else:
             seen_pairs[key] = run.job_dir

@@ -78,7 +78,8 @@ def _point(data: dict, step: int, path: Path, primary: bool) -> CurvePoint:
                       path=path, primary=primary)
 
 
-def load_curve_points(runs: list[Run], relative_to: Path | None = None) -> tuple[list[CurvePoint], list[str]]:
+def load_curve_points(runs: list[Run],
+                      relative_to: Path | None = None) -> tuple[list[CurvePoint], list[str]]:
     """Every checkpoint's full-task counts of the tabled runs, and the problems found (a
     checkpoint's results invalid, without checkpoint_step, of another method or seed, or a step
     given twice in one run with other numbers: the primary wins, else the first path); paths are
