@@ -49,7 +49,8 @@ def test_a_killed_job_fails_alone_tables_are_written_and_a_rerun_skips_the_finis
     assert (dabi / "eval" / "results.json").is_file()  # ... the healthy one finished
     rows = read_csv(sweep / "table2.csv")  # and the table was written
     assert {r["method"] for r in rows} == {"dabi"}
-    assert f"{killer} " in (sweep / "table2.md").read_text()  # naming the killed job and how
+    # naming the killed job (relative to the sweep dir the table sits in) and how it failed
+    assert f"- {killer.name} " in (sweep / "table2.md").read_text()
     assert "the job failed: job process" in (sweep / "table2.md").read_text()
     assert "was killed by SIGKILL" in (killer / "train.log").read_text()
     assert "TerminatedWorkerError" not in proc.stdout + proc.stderr
