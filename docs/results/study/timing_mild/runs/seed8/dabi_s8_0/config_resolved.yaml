@@ -306,3 +306,15 @@ data:
   split: episodes
   sampling: frames
   num_workers: 0
+training_run:
+  budget:
+    budget: steps
+    epochs: null
+    max_steps: 12000
+    sampling: frames
+    epoch_items: 610307
+    steps_per_epoch: 76289
+    planned_steps: 12000
+  optimizer_steps: 12000
+  epochs_run: 1
+  epochs_equivalent: 0.157
