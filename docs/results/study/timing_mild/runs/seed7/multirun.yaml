@@ -21,7 +21,7 @@ hydra:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
     params:
-      augment: dabi
+      augment: dabi,nearest
   help:
     app_name: ${hydra.job.name}
     header: '${hydra.help.app_name} is powered by Hydra.
@@ -128,7 +128,7 @@ hydra:
   overrides:
     hydra:
     - hydra.sweep.dir=/work/runtree6/outputs/study/timing_mild/seed7
-    - hydra.sweeper.params.augment='dabi'
+    - hydra.sweeper.params.augment='dabi,nearest'
     - hydra.mode=MULTIRUN
     task:
     - experiment=table2_equal

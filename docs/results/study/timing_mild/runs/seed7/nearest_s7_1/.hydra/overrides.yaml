@@ -1,0 +1,5 @@
+- augment=nearest
+- experiment=table2_equal
+- seed=7
+- source=sim_seeing_clock_mild
+- window.off_slot=pair
