@@ -36,7 +36,7 @@ def evaluate(cfg: DictConfig) -> dict:
     if not checkpoint.is_file():
         raise ValueError(f"checkpoint={checkpoint}: no such file")
     run = run_dir_of(checkpoint)
-    source_cfg, method, task_cfg = cfg.source, "policy", cfg.task
+    source_cfg, method, task_cfg, trained = cfg.source, "policy", cfg.task, None
     if run is not None and (run / "config_resolved.yaml").is_file():
         trained = OmegaConf.load(run / "config_resolved.yaml")
         method = str(trained.get("method", method))
@@ -52,7 +52,15 @@ def evaluate(cfg: DictConfig) -> dict:
     from dabi_exp.run.threads import job_threads, launcher_jobs
 
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
-    results = evaluate_checkpoint(checkpoint, source_cfg, cfg.eval, out_dir, method=method, seed=int(cfg.seed),
+    eval_cfg = cfg.eval
+    if str(eval_cfg.get("scenes", "fixed")) == "demos" and not eval_cfg.get("demo_recordings"):
+        from dabi_exp.evaluation.evaluator import with_demo_recordings
+        from dabi_exp.source.prepare import prepare_recordings
+
+        # the demos the policy trained on: its run's source, recorded (or found) in the cache
+        trained_source = trained.source if trained is not None else cfg.source
+        eval_cfg = with_demo_recordings(eval_cfg, prepare_recordings(trained_source, cfg.cache_dir, task=task))
+    results = evaluate_checkpoint(checkpoint, source_cfg, eval_cfg, out_dir, method=method, seed=int(cfg.seed),
                                   task=task)
     # the table of this evaluation: its run dir when results sit in <run>/eval/, else the file itself
     print(run_table(out_dir.parent if out_dir.name == "eval" else out_dir / "results.json", write_files=False))

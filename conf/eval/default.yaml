@@ -35,6 +35,22 @@ max_seconds: 30
 # [-1, 1], ACT's 0.01 weighs them almost alike, a negative m favours the newest chunks).
 temporal_ensemble: true
 ensemble_m: 0.01
+# Ensemble only the newest N chunks that cover a step (null: all of them, ACT's), so a chunk made
+# from the latest images weighs at least 1/N instead of 1/chunk_size.
+ensemble_last: null
+# With temporal_ensemble: false, execute this many actions of each chunk open loop before asking
+# the policy again (ACT on its real robot; Diffusion Policy predicts 16 and executes 8); null = the
+# first action of every chunk.
+execute_k: null
+# Which scenes the trials face: `fixed` (the evaluation set above) or `demos` (each recorded demo's
+# own seed at placement range 1: the exact placement and camera timing of a demo the policy trained
+# on, the in-distribution diagnostic). demo_recordings: the demos' dataset dir; null = the run's own
+# recordings (the cache).
+scenes: fixed
+demo_recordings: null
+# false: the follower tracks the predicted position only (the force error held at zero), a
+# diagnostic of how much the rollout rides on the predicted torque. true: the four-channel law.
+follower_force: true
 # Write an mp4 (overhead | gripper) of these trial indices for every object; [] for none.
 video_trials: []
 device: cpu

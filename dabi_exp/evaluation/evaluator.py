@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from dabi_exp.evaluation.placements import (  # noqa: F401 - eval_objects, trial_seed: used by importers
@@ -32,7 +32,13 @@ def make_eval_env(task: Task, source_cfg, eval_cfg: DictConfig):
     task envs have no placements to widen)."""
     env = task.make_env(source_cfg)
     if hasattr(env, "placement_range"):
-        env.placement_range = float(eval_cfg.get("placement_range", 1.0))
+        # the demos' own scenes are drawn at range 1 (their seeds give their placements)
+        demos = str(eval_cfg.get("scenes", "fixed")) == "demos"
+        env.placement_range = 1.0 if demos else float(eval_cfg.get("placement_range", 1.0))
+    if not bool(eval_cfg.get("follower_force", True)):
+        if not hasattr(env, "force_channel"):
+            raise ValueError(f"eval.follower_force=false: the {task.name} env has no force channel to turn off")
+        env.force_channel = False
     return env
 
 
@@ -55,6 +61,52 @@ def check_eval_cfg(eval_cfg: DictConfig, task: Task | None = None) -> None:
                          f"got {eval_cfg.ensemble_m}")
     eval_envs(eval_cfg)
     check_placement_cfg(eval_cfg)
+    check_execution_cfg(eval_cfg)
+
+
+def check_execution_cfg(eval_cfg: DictConfig, chunk_size: int | None = None) -> None:
+    """``eval.execute_k`` (chunk execution) and ``eval.ensemble_last`` (ensembling over the newest
+    N chunks): each needs its mode, and (once the policy is known) fits its chunk."""
+    from dabi_exp.util.config_values import need_int
+
+    k, last = eval_cfg.get("execute_k"), eval_cfg.get("ensemble_last")
+    if k is not None:
+        k = need_int(k, "eval.execute_k", 1)
+        if eval_cfg.temporal_ensemble:
+            raise ValueError("eval.execute_k (execute k actions of each chunk open loop) needs "
+                             "eval.temporal_ensemble=false")
+        if chunk_size is not None and k > chunk_size:
+            raise ValueError(f"eval.execute_k={k} is longer than the policy's chunk ({chunk_size} actions)")
+    if last is not None:
+        last = need_int(last, "eval.ensemble_last", 1)
+        if not eval_cfg.temporal_ensemble:
+            raise ValueError("eval.ensemble_last (ensemble the newest N chunks) needs eval.temporal_ensemble=true")
+        if chunk_size is not None and last > chunk_size:
+            raise ValueError(f"eval.ensemble_last={last} is more chunks than overlap a step ({chunk_size})")
+    for key in ("follower_force",):
+        if not isinstance(eval_cfg.get(key, True), bool):
+            raise ValueError(f"eval.{key} must be true or false, got {eval_cfg.get(key)!r}")
+
+
+def with_demo_recordings(eval_cfg: DictConfig, recordings_root) -> DictConfig:
+    """``eval_cfg`` with ``demo_recordings`` set to the run's own recordings when ``eval.scenes``
+    is ``demos`` and none is named (unchanged otherwise)."""
+    if str(eval_cfg.get("scenes", "fixed")) != "demos" or eval_cfg.get("demo_recordings"):
+        return eval_cfg
+    out = OmegaConf.merge(eval_cfg, {"demo_recordings": str(recordings_root)})
+    return out
+
+
+def make_executor(eval_cfg: DictConfig, chunk_size: int):
+    """How a trial turns chunks into actions: ACT's temporal ensembling (over the newest
+    ``eval.ensemble_last`` chunks, or all), ``eval.execute_k`` actions of each chunk open loop, or
+    (None) the first action of every chunk."""
+    from dabi_exp.policy.inference import ChunkExecutor, TemporalEnsembler
+
+    if eval_cfg.temporal_ensemble:
+        return TemporalEnsembler(chunk_size, m=float(eval_cfg.ensemble_m), last=eval_cfg.get("ensemble_last"))
+    k = eval_cfg.get("execute_k")
+    return ChunkExecutor(chunk_size, int(k)) if k is not None else None
 
 
 def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig,
@@ -92,11 +144,13 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     rolls out only the trials the journal lacks; without it every trial runs."""
     from dabi_exp.run import preemption
     from dabi_exp.evaluation.lockstep import run_lockstep
-    from dabi_exp.policy.inference import TemporalEnsembler
     from dabi_exp.run.provenance import provenance
+    from dabi_exp.util.cpu_clock import CostClock
 
+    clock = CostClock().start()
     task = task or default_task()
     check_eval_cfg(eval_cfg, task)
+    check_execution_cfg(eval_cfg, int(policy.chunk_size))
     out_dir = Path(out_dir)
     n_envs = eval_envs(eval_cfg)
     env = make_eval_env(task, source_cfg, eval_cfg)
@@ -106,9 +160,9 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     stall = eval_cfg.get("stall_seconds")
     stall_steps = int(round(float(stall) * camera_hz)) if stall else None
     video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
-    objects = eval_objects(eval_cfg, task)
-    trials = int(eval_cfg.trials)
-    plan = evaluation_set(source_cfg, eval_cfg, seed, objects, task=task)  # object-major, the same for every method/seed
+    plan = evaluation_set(source_cfg, eval_cfg, seed, eval_objects(eval_cfg, task), task=task)  # object-major, the same for every method/seed
+    # the objects that have trials, in order (eval.scenes=demos: only those with demos)
+    objects = list(dict.fromkeys(t.object_name for t in plan))
     results = {"method": method, "seed": int(seed), **task.results_fields(), "checkpoint": str(checkpoint),
                "objects": [], "placement_seed": eval_cfg.get("placement_seed"),
                # evaluation's code/torch/threads, and training's as stored in the checkpoint
@@ -118,8 +172,7 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     errored = 0
 
     def make_ensembler():
-        return TemporalEnsembler(policy.chunk_size, m=float(eval_cfg.ensemble_m)) \
-            if eval_cfg.temporal_ensemble else None
+        return make_executor(eval_cfg, int(policy.chunk_size))
 
     def video_of(name: str, trial: int):
         return RolloutVideo(out_dir / "videos" / f"{name}_trial{trial}.mp4", policy.camera_names,
@@ -148,7 +201,7 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     try:
         if objects:  # a mismatched checkpoint fails here, not as a 0 % table
             preflight(env, policy, objects[0], plan[0].seed, checkpoint=str(checkpoint))
-        bar = tqdm(total=len(objects) * trials, initial=len(finished), desc=f"evaluate {method}", unit="trial")
+        bar = tqdm(total=len(specs), initial=len(finished), desc=f"evaluate {method}", unit="trial")
         if n_envs > 1:
             envs += [make_eval_env(task, source_cfg, eval_cfg) for _ in range(min(batch_rows, max(1, len(todo))) - 1)]
             pending = [specs[i] for i in todo]
@@ -183,10 +236,10 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
                 record_done(index, outcome)
                 bar.set_postfix(object=spec["object"], reached=_reached(outcome.stages), refresh=False)
                 bar.update()
-        for o, name in enumerate(objects):  # specs are object-major: this object's trials in order
+        for name in objects:  # specs are object-major: this object's trials in order
             obj = task.objects[name]
             entry = {"object": name, "trained": obj.trained, "label": obj.label, "trials": []}
-            for index in range(o * trials, (o + 1) * trials):
+            for index in (i for i, spec in enumerate(specs) if spec["object"] == name):
                 latencies.extend(entries[index]["inference_ms"])
                 errored += "error" in entries[index]["record"]
                 entry["trials"].append(entries[index]["record"])
@@ -196,7 +249,7 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
         for e in envs:
             e.close()
     wall = time.perf_counter() - t0
-    n_trials = len(objects) * trials
+    n_trials = len(specs)
     # trials a sim step ended with an exception (each trial's "error" says which): they count as
     # failed at the stage reached, and the table names them
     results["errored_trials"] = errored
@@ -206,6 +259,9 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     lat = np.asarray(latencies) if latencies else np.zeros(1)
     results["timing"] = {
         "wall_seconds": round(wall, 2),
+        # this process's CPU for the evaluation (trials reused from a journal cost nothing here)
+        "cpu_seconds": round(clock.cpu_seconds(), 2),
+        "trials_resumed": len(finished),
         "rollouts_per_minute": round(60.0 * n_trials / wall, 2) if wall > 0 else None,
         "inference_ms_mean": round(float(lat.mean()), 3),
         "inference_ms_p95": round(float(np.percentile(lat, 95)), 3),

@@ -65,14 +65,23 @@ def run_lockstep(envs: Sequence, policy, trials: Sequence[dict], make_ensembler:
         if not active:
             break
         queries = [slots[slot][1].query(policy.camera_names) for slot in active]
-        t0 = time.perf_counter()
-        images, states = np.stack([q[0] for q in queries]), np.stack([q[1] for q in queries])
-        pad = (batch_rows or 0) - len(active)
-        if pad > 0:  # the same call shape every step, whatever is still running
-            images = np.concatenate([images, np.repeat(images[:1], pad, axis=0)])
-            states = np.concatenate([states, np.repeat(states[:1], pad, axis=0)])
-        chunks = policy.predict_batch(images, states)[: len(active)]
-        call = time.perf_counter() - t0  # every running trial waited for the whole batched call
+        # chunk execution: only the trials whose chunk has run out are asked (all of them, always,
+        # under ensembling); the others go on with the chunk they hold
+        asking = [i for i, slot in enumerate(active) if slots[slot][1].wants_chunk()]
+        chunks: list = [None] * len(active)
+        call = None
+        if asking:
+            t0 = time.perf_counter()
+            images = np.stack([queries[i][0] for i in asking])
+            states = np.stack([queries[i][1] for i in asking])
+            pad = (batch_rows or 0) - len(asking)
+            if pad > 0:  # the same call shape every step, whatever is still running
+                images = np.concatenate([images, np.repeat(images[:1], pad, axis=0)])
+                states = np.concatenate([states, np.repeat(states[:1], pad, axis=0)])
+            answers = policy.predict_batch(images, states)[: len(asking)]
+            call = time.perf_counter() - t0  # every asking trial waited for the whole batched call
+            for i, answer in zip(asking, answers):
+                chunks[i] = answer
         for slot, chunk in zip(active, chunks):
             slots[slot][1].advance(chunk, call)
             if slots[slot][1].done:

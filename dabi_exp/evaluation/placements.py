@@ -25,6 +25,10 @@ def check_placement_cfg(eval_cfg: DictConfig) -> None:
         raise ValueError(f"eval.placement_seed must be a non-negative integer or null, got {ps!r}")
     if not float(eval_cfg.get("placement_range", 1.0)) > 0:
         raise ValueError(f"eval.placement_range must be positive, got {eval_cfg.get('placement_range')}")
+    scenes = str(eval_cfg.get("scenes", "fixed"))
+    if scenes not in ("fixed", "demos"):
+        raise ValueError(f"eval.scenes must be 'fixed' (the evaluation set) or 'demos' (the demos' own "
+                         f"placements), got {scenes!r}")
     if int(eval_cfg.trials) > 1000:
         raise ValueError(f"eval.trials must be <= 1000 (trial seeds step by 1000), got {eval_cfg.trials}")
 
@@ -77,8 +81,39 @@ def evaluation_set(source_cfg: DictConfig, eval_cfg: DictConfig, seed: int,
     if objects is None:
         objects = eval_objects(eval_cfg, task)
     out = []
+    if str(eval_cfg.get("scenes", "fixed")) == "demos":
+        # every demo of the listed objects, in episode order, at its own seed and placement range 1
+        scenes = demo_scenes(eval_cfg.get("demo_recordings"))
+        for name in objects:
+            seeds = [s for o, s in scenes if o == name]
+            for trial, s in enumerate(seeds):
+                out.append(EvalTrial(str(name), trial, s, task.placement(source_cfg, s, 1.0)))
+        return out
     for name in objects:
         for trial in range(int(eval_cfg.trials)):
             s = trial_seed(eval_cfg, seed, trial, str(name))
             out.append(EvalTrial(str(name), trial, s, task.placement(source_cfg, s, scale)))
+    return out
+
+
+def demo_scenes(recordings_root) -> list[tuple[str, int]]:
+    """(object, seed) of every recorded demo under ``recordings_root``, in episode order: with
+    ``eval.scenes=demos`` each one is a trial at placement range 1, the exact placement and camera
+    timing of a demo the policy trained on (the in-distribution diagnostic)."""
+    from pathlib import Path
+
+    import yaml
+
+    from dabi_exp.formats.recording import episode_dirs
+
+    root = Path(str(recordings_root))
+    dirs = episode_dirs(root) if root.is_dir() else []
+    if not dirs:
+        raise ValueError(f"eval.scenes=demos: no recorded demos under {root} (eval.demo_recordings)")
+    out = []
+    for d in dirs:
+        meta = yaml.safe_load((d / "meta.yaml").read_text()) or {}
+        if "object" not in meta or "seed" not in meta:
+            raise ValueError(f"eval.scenes=demos: {d / 'meta.yaml'} has no object/seed (not a sim demo)")
+        out.append((str(meta["object"]), int(meta["seed"])))
     return out

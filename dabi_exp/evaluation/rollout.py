@@ -39,6 +39,10 @@ class TrialOutcome:
     # sim seconds at which each stage was first reached (None: never); how long a trial may go
     # without progress (eval.stall_seconds) is calibrated from these
     stage_seconds: dict[str, float | None] | None = None
+    # where and why the trial was lost (the env's trial_diagnostics(), e.g. Put-in-Drawer's grasp
+    # and handle errors), and how much the executed chunks disagreed (the executor's stats())
+    miss_log: dict | None = None
+    chunks: dict | None = None
 
     def as_json(self) -> dict:
         ms = np.asarray(self.inference_ms) if self.inference_ms else np.zeros(1)
@@ -49,6 +53,10 @@ class TrialOutcome:
             out["stage_seconds"] = self.stage_seconds
         if self.error is not None:
             out["error"] = self.error
+        if self.miss_log is not None:
+            out["miss_log"] = self.miss_log
+        if self.chunks:
+            out["chunks"] = self.chunks
         return out
 
 
@@ -63,7 +71,8 @@ class TrialRun:
     """One trial, stepped from outside: ``start()``, then while not ``done``: ``query()`` -> the
     policy's chunk -> ``advance(chunk, call_seconds)``; ``outcome()`` at the end. :func:`run_trial`
     drives one; lock-step evaluation (``eval.envs``) drives several with one batched policy call.
-    ``ensembler`` None queries the chunk's first action only."""
+    ``ensembler`` None queries the chunk's first action only; an executor that does not want a
+    chunk at every step (``wants_chunk()`` False, chunk execution) gets ``advance(None, None)``."""
 
     def __init__(self, env, ensembler, object_name: str, seed: int, max_steps: int,
                  stall_steps: int | None = None, frame_sink=None, stage_order=STAGES) -> None:
@@ -91,14 +100,20 @@ class TrialRun:
             self.frame_sink(self.obs)
         return observation_images(self.obs, camera_names), self.obs.state
 
-    def advance(self, chunk, call_seconds: float) -> None:
-        """Apply the chunk the policy returned for :meth:`query`; ``call_seconds`` is how long that
-        call took (the step's inference time is the call plus ensembling)."""
+    def wants_chunk(self) -> bool:
+        """Whether this step needs a policy call (always, unless chunk execution is mid-chunk)."""
+        return self.ensembler is None or self.ensembler.wants_chunk()
+
+    def advance(self, chunk, call_seconds: float | None) -> None:
+        """Apply the chunk the policy returned for :meth:`query` (None: the executor's current
+        chunk goes on); ``call_seconds`` is how long that call took (the step's inference time is
+        the call plus ensembling; steps without a call record none)."""
         self.steps += 1
         steps = self.steps
         t0 = time.perf_counter()
         action = self.ensembler.update(chunk) if self.ensembler is not None else np.asarray(chunk)[0]
-        self.inference_ms.append(1e3 * (call_seconds + time.perf_counter() - t0))
+        if chunk is not None:
+            self.inference_ms.append(1e3 * (call_seconds + time.perf_counter() - t0))
         lower, upper = self.lower, self.upper
         if not np.all(np.isfinite(action)):
             self._end("policy output NaN/inf")
@@ -134,10 +149,15 @@ class TrialRun:
         self.reason, self.done = reason, True
 
     def outcome(self) -> TrialOutcome:
-        return TrialOutcome(seed=self.seed, stages=make_cumulative(self.stages, self.stage_order), reason=self.reason,
+        stages = make_cumulative(self.stages, self.stage_order)
+        diagnose = getattr(self.env, "trial_diagnostics", None)  # an optional TaskEnv hook
+        stats = getattr(self.ensembler, "stats", None)
+        return TrialOutcome(seed=self.seed, stages=stages, reason=self.reason,
                             steps=self.steps, sim_seconds=self.sim_t, inference_ms=self.inference_ms,
                             wall_seconds=time.perf_counter() - self.t_start, error=self.error,
-                            stage_seconds=dict(self.stage_seconds))
+                            stage_seconds=dict(self.stage_seconds),
+                            miss_log=diagnose(stages) if callable(diagnose) else None,
+                            chunks=stats() if callable(stats) else None)
 
 
 def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: int,
@@ -147,6 +167,9 @@ def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: in
     run.start()
     while not run.done:
         images, state = run.query(policy.camera_names)
+        if not run.wants_chunk():
+            run.advance(None, None)
+            continue
         t0 = time.perf_counter()
         chunk = policy(images, state)
         run.advance(chunk, time.perf_counter() - t0)

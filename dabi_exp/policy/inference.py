@@ -111,17 +111,29 @@ class TemporalEnsembler:
     Memory is a ring buffer of the last k chunks.
     """
 
-    def __init__(self, chunk_size: int, m: float = 0.01) -> None:
+    def __init__(self, chunk_size: int, m: float = 0.01, last: int | None = None) -> None:
         if chunk_size < 1:
             raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+        if last is not None and not 1 <= int(last) <= int(chunk_size):
+            raise ValueError(f"ensemble over the last N chunks: N must be in [1, {chunk_size}], got {last}")
         self.chunk_size = int(chunk_size)
         self.m = float(m)
+        # None: every chunk that covers the step (ACT); N: only the newest N of them, so a chunk
+        # made from the latest images gets at least 1/N of the weight instead of 1/chunk_size
+        self.last = None if last is None else int(last)
         self._buf: np.ndarray | None = None
         self.reset()
 
     def reset(self) -> None:
         self._buf = None
         self.t = 0  # steps seen since reset
+        self.spread = ChunkSpread()
+
+    def wants_chunk(self) -> bool:
+        return True  # a new chunk every step: each one joins the ensemble
+
+    def stats(self) -> dict:
+        return self.spread.as_json()
 
     def weights(self, n: int) -> np.ndarray:
         w = np.exp(-self.m * np.arange(n, dtype=np.float64))
@@ -138,9 +150,93 @@ class TemporalEnsembler:
             raise ValueError(f"chunk dim {chunk.shape[1]} != {self._buf.shape[2]} of earlier chunks")
         t = self.t
         self._buf[t % k] = chunk
-        n = min(t + 1, k)
+        n = min(t + 1, k) if self.last is None else min(t + 1, k, self.last)
         # chunk predicted at step s (oldest first: s = t-n+1 .. t) holds its guess for t at row t-s
         starts = np.arange(t - n + 1, t + 1)
         preds = self._buf[starts % k, t - starts]  # [n, dim]
         self.t += 1
-        return (self.weights(n)[:, None] * preds).sum(0).astype(np.float32)
+        w = self.weights(n)
+        action = (w[:, None] * preds).sum(0).astype(np.float32)
+        self.spread.add_overlap(preds, action, float(w[-1]))
+        return action
+
+
+class ChunkSpread:
+    """How much the chunks a rollout executes disagree (a diagnostic; it never moves an action).
+
+    Ensembling: at each step, the spread (standard deviation) of the overlapping chunks' guesses
+    for that step, and how far the newest guess is from the executed action with the weight it
+    got. Chunk execution: at each re-query, the jump from what the old chunk would have done next
+    to what the new chunk does. Angles in rad (mean over the arm joints and the gripper), torques
+    in the robot's units (mean over the channels)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.angle_std = self.torque_std = self.newest_gap = self.newest_weight = 0.0
+        self.jumps = 0
+        self.angle_jump = self.torque_jump = 0.0
+
+    def add_overlap(self, preds: np.ndarray, action: np.ndarray, newest_weight: float) -> None:
+        self.n += 1
+        if len(preds) > 1:
+            sd = preds.std(0)
+            self.angle_std += float(sd[:5].mean())
+            self.torque_std += float(sd[10:15].mean()) if preds.shape[1] >= 15 else 0.0
+        self.newest_gap += float(np.abs(preds[-1, :5] - action[:5]).mean())
+        self.newest_weight += newest_weight
+
+    def add_jump(self, old_next: np.ndarray, new_first: np.ndarray) -> None:
+        self.jumps += 1
+        d = np.abs(np.asarray(new_first, np.float64) - np.asarray(old_next, np.float64))
+        self.angle_jump += float(d[:5].mean())
+        self.torque_jump += float(d[10:15].mean()) if d.shape[0] >= 15 else 0.0
+
+    def as_json(self) -> dict:
+        out: dict = {}
+        if self.n:
+            out.update(overlap_angle_std_rad=round(self.angle_std / self.n, 5),
+                       overlap_torque_std=round(self.torque_std / self.n, 5),
+                       newest_vs_action_angle_rad=round(self.newest_gap / self.n, 5),
+                       newest_weight=round(self.newest_weight / self.n, 4))
+        if self.jumps:
+            out.update(requery_angle_jump_rad=round(self.angle_jump / self.jumps, 5),
+                       requery_torque_jump=round(self.torque_jump / self.jumps, 5), requeries=self.jumps)
+        return out
+
+
+class ChunkExecutor:
+    """Chunk execution, open loop: a new chunk every ``k`` steps, its first ``k`` actions executed
+    in turn (ACT on its real robot, Diffusion Policy's predict 16 / execute 8). ``k`` = 1 is the
+    first action of every chunk. :meth:`wants_chunk` says when the policy must be called; between
+    re-queries :meth:`update` takes ``None``."""
+
+    def __init__(self, chunk_size: int, k: int) -> None:
+        if not 1 <= int(k) <= int(chunk_size):
+            raise ValueError(f"eval.execute_k must be in [1, chunk size {chunk_size}], got {k}")
+        self.chunk_size, self.k = int(chunk_size), int(k)
+        self.reset()
+
+    def reset(self) -> None:
+        self._chunk: np.ndarray | None = None
+        self._i = 0
+        self.spread = ChunkSpread()
+
+    def wants_chunk(self) -> bool:
+        return self._chunk is None or self._i >= self.k
+
+    def update(self, chunk: np.ndarray | None) -> np.ndarray:
+        if chunk is not None:
+            chunk = np.asarray(chunk, dtype=np.float32)
+            if chunk.ndim != 2 or chunk.shape[0] != self.chunk_size:
+                raise ValueError(f"chunk must be [{self.chunk_size}, dim], got {chunk.shape}")
+            if self._chunk is not None and self._i < self.chunk_size:
+                self.spread.add_jump(self._chunk[self._i], chunk[0])
+            self._chunk, self._i = chunk, 0
+        elif self.wants_chunk():
+            raise ValueError(f"ChunkExecutor: a new chunk is due (every {self.k} steps), got None")
+        action = self._chunk[self._i]
+        self._i += 1
+        return action
+
+    def stats(self) -> dict:
+        return self.spread.as_json()

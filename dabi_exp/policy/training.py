@@ -23,6 +23,7 @@ from .loggers import build_loggers
 from .metrics_logger import MetricsCSVLogger
 from .plugin import ModelSpec
 from .speed import SPEED_KEYS, apply_speed_options, pop_speed_options
+from .cost_record import TrainingCostCallback
 from .protocol import TrainingProtocol, write_training_record
 
 log = logging.getLogger(__name__)
@@ -189,7 +190,8 @@ def train_policy(plan: TrainingPlan | DictConfig, datamodule, run_dir: Path, res
     # the newest intact checkpoint (last.ckpt unless a kill tore it), never a raw EOFError
     resume_from = pick_resume_checkpoint(ckpt_dir, LAST_CKPT) if resume else None
     every = checkpoint_cadence(trainer_kwargs)
-    callbacks: list = [ProvenanceCallback()]
+    cost = TrainingCostCallback()  # training.json's cpu_seconds / wall_seconds, across resumes
+    callbacks: list = [ProvenanceCallback(), cost]
     if has_val:
         # best by val/loss, and last.ckpt at every validation's end (after the best is updated)
         callbacks.append(ModelCheckpoint(dirpath=ckpt_dir, filename="best-{step}", monitor="val/loss",
@@ -248,6 +250,7 @@ def train_policy(plan: TrainingPlan | DictConfig, datamodule, run_dir: Path, res
         trainer.save_checkpoint(str(last), weights_only=False)  # full state: resumable
     if trainer.is_global_zero:
         record = protocol.record(trainer, budget, callbacks, last)
+        record.update(cost.record())
         if getattr(datamodule, "coverage", None):  # which demos training saw (a user's datamodule may not say)
             record["demo_coverage"] = dict(datamodule.coverage)
         train_set = getattr(datamodule, "train_dataset", None)

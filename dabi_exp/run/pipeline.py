@@ -198,7 +198,13 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
     from dabi_exp.evaluation.checkpoints import evaluate_run
     from dabi_exp.report import run_table
 
-    results = evaluate_run(parsed.evaluation, run_dir)  # eval.checkpoint's checkpoint, then eval.curve_steps
+    import dataclasses
+
+    from dabi_exp.evaluation.evaluator import with_demo_recordings
+
+    # eval.scenes=demos: the trials are this run's own demos
+    evaluation = dataclasses.replace(parsed.evaluation, eval=with_demo_recordings(parsed.evaluation.eval, root))
+    results = evaluate_run(evaluation, run_dir)  # eval.checkpoint's checkpoint, then eval.curve_steps
     print(run_table(run_dir))
     return results
 

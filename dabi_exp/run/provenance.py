@@ -1,5 +1,5 @@
-"""What produced a number: code version, torch version, thread count (kept in checkpoints and
-every results.json).
+"""What produced a number: code version, torch version, thread count, the CPU's SIMD capability
+(kept in checkpoints and every results.json).
 
 At a fixed thread count training and rollouts are bit-reproducible; a different torch thread
 count splits float reductions differently and trains different weights. ``threads: auto`` gives
@@ -35,5 +35,9 @@ def code_version() -> str:
 def provenance() -> dict:
     import torch
 
+    # cpu_capability: the SIMD kernels torch dispatches to (e.g. AVX2, AVX512). Float sums round
+    # differently across them, so numbers are bit-reproducible only at the same capability and
+    # thread count; across capabilities they agree in distribution only.
     return {"code_version": code_version(), "torch": str(torch.__version__),  # a TorchVersion would not load with weights_only
-            "threads": int(torch.get_num_threads()), "python": platform.python_version()}
+            "threads": int(torch.get_num_threads()), "python": platform.python_version(),
+            "cpu_capability": str(torch.backends.cpu.get_cpu_capability())}

@@ -148,10 +148,14 @@ class FollowerRollout:
         image_t = {c: cam.latest_t for c, cam in self.cams.items()}
         return Observation(images, self.state(), self.t, image_t)
 
-    def step(self, leader_ref, joint_limits, who: str, after_step: Callable[[], None] | None = None) -> None:
+    def step(self, leader_ref, joint_limits, who: str, after_step: Callable[[], None] | None = None,
+             force_channel: bool = True) -> None:
         """Run one camera period (``rig.ratio`` ticks) with ``leader_ref`` = [θ x5, ω x5, τ x5]
         held as the leader: angles clipped to ``joint_limits``, torques to the torque limit.
-        ``who`` names the caller in the error a non-finite reference raises."""
+        ``who`` names the caller in the error a non-finite reference raises. ``force_channel``
+        False drops the reference torque: the force error is held at zero (τ_ref = -τ_f every
+        tick), so the follower tracks the predicted position only (a diagnostic of how much a
+        rollout rides on the predicted torque)."""
         ref = np.asarray(leader_ref, dtype=float).reshape(15)
         if not np.all(np.isfinite(ref)):
             raise ValueError(f"{who}: leader_ref has NaN/inf: {ref}")
@@ -161,6 +165,8 @@ class FollowerRollout:
         th_ref, om_ref, tau_ref = np.clip(ref[:5], lo, hi), ref[5:10], np.clip(ref[10:], -lim, lim)
         for _ in range(self.rig.ratio):
             o = self.obs
+            if not force_channel:
+                tau_ref = -o.tau_res
             r = follower_ref(prm, th_ref, om_ref, tau_ref, self.theta, o.omega, o.tau_res)
             self.cmd = np.clip(r + o.tau_dis, -lim, lim)
             sc.apply(self.cmd, self._q6, self._v6)

@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from dabi_exp.tasks.seam import TaskEnv
 
 from .bilateral_loop import FollowerRollout, Observation
+from .miss_log import MissLog
 from .placement import Placement, in_demo_range
 from .rig import SimRig
 from .scene import CAMERA_NAMES, channel_limits
@@ -40,6 +43,9 @@ class PutInDrawerEnv(SimRig, TaskEnv):
             raise ValueError(f"eval.placement_range must be positive, got {placement_range}")
         self.placement_range = float(placement_range)
         self.render = bool(render)
+        # eval.follower_force: false tracks the predicted position only (a diagnostic)
+        self.force_channel = True
+        self._miss_log: MissLog | None = None
         self.joint_limits = channel_limits()  # (lower[5], upper[5]) of the angle channels
         self.stages = empty_stages()
         self.object_name: str | None = None
@@ -61,6 +67,7 @@ class PutInDrawerEnv(SimRig, TaskEnv):
         self.object_name, self.placement = object_name, pl
         self._follower = FollowerRollout(self, seed, CAMERA_NAMES, self.render)
         self.stages = update_stages(empty_stages(), self.scene.snapshot(), self.thresholds)
+        self._miss_log = MissLog(self.scene, self.cfg.operator, self.camera_hz, pl.object_xy)
         return self._follower.observation()
 
     def step(self, leader_ref) -> tuple[Observation, dict[str, bool]]:
@@ -68,9 +75,16 @@ class PutInDrawerEnv(SimRig, TaskEnv):
         then return the next observation and the cumulative stage flags."""
         if self.object_name is None:
             raise RuntimeError("PutInDrawerEnv.step called before reset")
-        self._follower.step(leader_ref, self.joint_limits, "PutInDrawerEnv.step")
-        self.stages = update_stages(self.stages, self.scene.snapshot(), self.thresholds)
-        return self._follower.observation(), dict(self.stages)
+        self._follower.step(leader_ref, self.joint_limits, "PutInDrawerEnv.step", force_channel=self.force_channel)
+        snap = self.scene.snapshot()
+        self.stages = update_stages(self.stages, snap, self.thresholds)
+        obs = self._follower.observation()
+        self._miss_log.observe(obs.t, snap, obs.state, np.asarray(leader_ref, dtype=float), self.stages["open"])
+        return obs, dict(self.stages)
+
+    def trial_diagnostics(self, stages: dict[str, bool]) -> dict | None:
+        """The trial's miss log (``results.json``: ``trials[].miss_log``): where it was lost, and why."""
+        return self._miss_log.result(stages) if self._miss_log is not None else None
 
     def __enter__(self) -> PutInDrawerEnv:
         return self
