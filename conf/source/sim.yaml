@@ -82,7 +82,9 @@ operator:
   pause_prob: 0.15  # chance of a short pause before each segment
   pause_s: [0.1, 0.4]  # s, length of a pause
   correction_prob: 0.25  # chance a transfer move first misses its target and is corrected
-  correction_error: 0.006  # m, size of that miss
+  correction_error: 0.006  # m, size of that miss ([low, high]: drawn per miss)
+  # correction_moves: [to_object, ...]  the moves that may miss (absent: the transfers between
+  # far points; absent rather than null here so that the recordings cache keys stay as they were)
 
 stages:
   open_min: 0.06  # m of drawer travel counted as open

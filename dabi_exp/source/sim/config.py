@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dabi_exp.tasks.put_in_drawer.objects import check_object_names
 
+from .operator import correction_error_range, correction_moves
+
 
 def _positive(cfg, key: str, where: str) -> float:
     try:
@@ -78,9 +80,10 @@ def check_source_cfg(cfg) -> None:
     for key in ("pause_prob", "correction_prob"):
         if not 0 <= float(op.get(key, 0.0)) <= 1:
             raise ValueError(f"source.operator.{key} must be a probability in [0, 1], got {op.get(key)}")
-    for key in ("path_noise", "correction_error"):
-        if float(op.get(key, 0.0)) < 0:
-            raise ValueError(f"source.operator.{key} must be >= 0 (m), got {op.get(key)}")
+    if float(op.get("path_noise", 0.0)) < 0:
+        raise ValueError(f"source.operator.path_noise must be >= 0 (m), got {op.get('path_noise')}")
+    correction_error_range(op)  # ValueError naming source.operator.correction_error
+    correction_moves(op)
     from .camera_timing import CameraTiming
 
     CameraTiming.from_cfg(cfg.get("camera"), robot_hz, camera_hz)  # ValueError naming source.camera.<key>

@@ -70,6 +70,37 @@ def _pair(cfg, key: str, default: tuple[float, float]) -> tuple[float, float]:
     return lo, hi
 
 
+def correction_error_range(op_cfg) -> tuple[float, float]:
+    """``source.operator.correction_error``: the size of a missed move (m), one number or a
+    [low, high] range drawn per miss."""
+    v = op_cfg.get("correction_error", 0.0)
+    if isinstance(v, (int, float)):
+        lo = hi = float(v)
+    else:
+        try:
+            lo, hi = (float(x) for x in v)
+        except (TypeError, ValueError):
+            raise ValueError(f"source.operator.correction_error must be a size in m or [low, high], got {v!r}") from None
+    if not 0 <= lo <= hi:
+        raise ValueError(f"source.operator.correction_error must be >= 0 m (and low <= high), got {v!r}")
+    return lo, hi
+
+
+def correction_moves(op_cfg) -> frozenset[str]:
+    """``source.operator.correction_moves``: the moves that may miss and be corrected (null: the
+    transfers between far-apart points, :data:`TRANSFERS`)."""
+    v = op_cfg.get("correction_moves", None)
+    if v is None:
+        return TRANSFERS
+    names = [str(n) for n in v] if not isinstance(v, str) else [v]
+    known = [n for n, _ in PLAN]
+    unknown = [n for n in names if n not in known]
+    if unknown or not names:
+        raise ValueError(f"source.operator.correction_moves: unknown move(s) {unknown} (or none listed); "
+                         f"the operator's moves are {known}")
+    return frozenset(names)
+
+
 def _prob(cfg, key: str) -> float:
     v = float(cfg.get(key, 0.0))
     if not 0 <= v <= 1:
@@ -97,7 +128,8 @@ class ScriptedOperator:
         path_noise = float(op_cfg.get("path_noise", 0.0))
         pause_p, corr_p = _prob(op_cfg, "pause_prob"), _prob(op_cfg, "correction_prob")
         pause_lo, pause_hi = _pair(op_cfg, "pause_s", (0.0, 0.0))
-        corr_err = float(op_cfg.get("correction_error", 0.0))
+        corr_lo, corr_hi = correction_error_range(op_cfg)
+        corr_moves = correction_moves(op_cfg)
         # One entry per segment: (kind, plan index, duration s, bow xyz or None, miss xy or None).
         self.segments: list[tuple[str, int, float, np.ndarray | None, np.ndarray | None]] = []
         for i, (name, _) in enumerate(PLAN):
@@ -108,9 +140,12 @@ class ScriptedOperator:
             if name in TRANSFERS and path_noise > 0:
                 b = vr.normal(0, path_noise, 3)
                 bow = np.array([b[0], b[1], abs(b[2])])  # bows sideways and up, never down
-            if name in TRANSFERS and draws[2] < corr_p and corr_err > 0:
+            if name in corr_moves and draws[2] < corr_p and corr_hi > 0:
                 ang = 2 * math.pi * float(draws[3])
-                miss = corr_err * np.array([math.cos(ang), math.sin(ang)])
+                # a range draws the miss's size too (one more draw, only then: a fixed size keeps
+                # the demos recorded before ranges existed)
+                size = corr_lo if corr_lo == corr_hi else float(vr.uniform(corr_lo, corr_hi))
+                miss = size * np.array([math.cos(ang), math.sin(ang)])
             self.segments.append(("move", i, base[i] / self.speed, bow, miss))
             if miss is not None:
                 self.segments.append(("correct", i, CORRECTION_S * scale / self.speed, None, None))
