@@ -24,14 +24,16 @@ class AugmentedDataset(Dataset):
     """Map-style dataset over every (episode, copy, frame) whose plan entry is not -1.
 
     Item: ``images`` uint8[n_cams, 3, H, W] (camera frame ``i``), ``state`` float32[15] (follower
-    at ``plan[i]``), ``actions`` float32[k, 15] (leader at ``plan[i+1] .. plan[i+k]``), ``is_pad``
-    bool[k] (past the copy's end or a dropped frame; those actions are zero).
+    at ``plan[i]``), ``actions`` float32[k, 15] (leader at ``plan[i+1] .. plan[i+k]``; with
+    ``action_stride`` s, at ``plan[i+s], plan[i+2s] .. plan[i+ks]``), ``is_pad`` bool[k] (past the
+    copy's end or a dropped frame; those actions are zero).
     """
 
     def __init__(self, episodes: Sequence[Episode], augmenter: Augmenter, chunk_size: int,
                  camera_names: Sequence[str] | None = None,
                  keep_copies: Collection[tuple[int, int]] | None = None,
-                 label_keys: Sequence[str] = (), label_stats: dict[str, np.ndarray] | None = None):
+                 label_keys: Sequence[str] = (), label_stats: dict[str, np.ndarray] | None = None,
+                 action_stride: int = 1):
         """``keep_copies``: the (episode position, copy) pairs to serve (default all); the others'
         plans are blanked to -1, so they yield no samples and no normalisation statistics.
         ``label_keys``: per-episode ``meta.yaml`` labels (numbers or lists of numbers) served as
@@ -43,6 +45,11 @@ class AugmentedDataset(Dataset):
         self.episodes = list(episodes)
         self.augmenter = augmenter
         self.chunk_size = int(chunk_size)
+        if int(action_stride) != action_stride or action_stride < 1:
+            raise ValueError(f"AugmentedDataset: action_stride (model.action_stride) must be an integer >= 1, "
+                             f"got {action_stride}")
+        # frame offsets of the chunk's actions after the observed frame: 1..k, or s, 2s, .., ks
+        self.action_offsets = int(action_stride) * np.arange(1, self.chunk_size + 1)
         self.camera_names = list(camera_names or self.episodes[0].cameras)
         self.image_shape = self._check_cameras()
         self.plans: list[np.ndarray] = []  # per episode: int64 [copies, frames]
@@ -120,8 +127,7 @@ class AugmentedDataset(Dataset):
         e, c, i = self.index[idx]
         ep = self.episodes[e]
         plan = self.plans[e][c]
-        k = self.chunk_size
-        future = np.arange(i + 1, i + 1 + k)
+        future = i + self.action_offsets
         inside = future < len(plan)
         robot_idx = np.where(inside, plan[np.minimum(future, len(plan) - 1)], -1)
         is_pad = robot_idx < 0
@@ -159,7 +165,7 @@ class AugmentedDataset(Dataset):
             ep, plans = self.episodes[e], self.plans[e]
             copy, frame = rows[sel, 1], rows[sel, 2]
             n_frames = plans.shape[1]
-            future = frame[:, None] + 1 + np.arange(k)  # [m, k], as __getitem__ per item
+            future = frame[:, None] + self.action_offsets  # [m, k], as __getitem__ per item
             inside = future < n_frames
             robot_idx = np.where(inside, plans[copy[:, None], np.minimum(future, n_frames - 1)], -1)
             pad = robot_idx < 0
@@ -198,7 +204,7 @@ class AugmentedDataset(Dataset):
         return (f"{len(self.episodes)} episodes x {self.copies_per_episode[0]} copies "
                 f"({type(self.augmenter).__name__}) -> {len(self)} samples, "
                 f"cameras {self.camera_names} at {self.image_shape[0]}x{self.image_shape[1]}, "
-                f"chunk {self.chunk_size}, state {STATE_DIM}-d")
+                f"chunk {self.chunk_size}{'' if self.action_offsets[0] == 1 else f' every {self.action_offsets[0]} frames'}, state {STATE_DIM}-d")
 
 
 def episode_labels(ep: Episode, keys: Sequence[str]) -> np.ndarray:

@@ -36,10 +36,11 @@ class DabiDataModule(L.LightningDataModule):
     def __init__(self, episodes: Sequence[Episode], augmenter: Augmenter, chunk_size: int,
                  batch_size: int, val_fraction: float = 0.2, split_seed: int = 1234,
                  num_workers: int = 0, sampling: str = "frames", split: str = "episodes",
-                 seed: int = 0, label_keys: Sequence[str] = ()):
+                 seed: int = 0, label_keys: Sequence[str] = (), action_stride: int = 1):
         """``sampling``: ``frames`` | ``episodes`` (see data/sampling.py); ``split``: the
         validation unit, ``episodes`` | ``copies`` (data/split.py); ``seed``: episodic draws;
-        ``label_keys``: per-episode meta.yaml labels the policy trains on (``labels`` in batches)."""
+        ``label_keys``: per-episode meta.yaml labels the policy trains on (``labels`` in batches);
+        ``action_stride``: camera frames between a chunk's actions (``model.action_stride``)."""
         super().__init__()
         if int(batch_size) != batch_size or batch_size < 1:
             raise ValueError(f"data.batch_size must be an integer >= 1, got {batch_size}")
@@ -54,6 +55,7 @@ class DabiDataModule(L.LightningDataModule):
         self.split = check_split(split)
         self.seed = int(seed)
         self.label_keys = list(label_keys)
+        self.action_stride = int(action_stride)
         self.val_fraction, self.split_seed = float(val_fraction), int(split_seed)
         self.train_idx, self.val_idx = split_episodes(len(self.episodes), val_fraction, split_seed) \
             if self.split == "episodes" else (list(range(len(self.episodes))), [])
@@ -69,14 +71,16 @@ class DabiDataModule(L.LightningDataModule):
             self._setup_copy_split()
             return
         self.train_dataset = AugmentedDataset([self.episodes[i] for i in self.train_idx],
-                                              self.augmenter, self.chunk_size, label_keys=self.label_keys)
+                                              self.augmenter, self.chunk_size, label_keys=self.label_keys,
+                                              action_stride=self.action_stride)
         self.coverage = demo_coverage(len(self.episodes), self.train_idx)
         if self.val_idx:
             self.val_dataset = AugmentedDataset([self.episodes[i] for i in self.val_idx],
                                                 self.augmenter, self.chunk_size,
                                                 camera_names=self.train_dataset.camera_names,
                                                 label_keys=self.label_keys,
-                                                label_stats=self.train_dataset.label_stats)
+                                                label_stats=self.train_dataset.label_stats,
+                                                action_stride=self.action_stride)
         self.stats = self._with_label_stats(self.train_dataset.normalization_stats())
 
     def _with_label_stats(self, stats: dict) -> dict:
@@ -85,16 +89,17 @@ class DabiDataModule(L.LightningDataModule):
         return stats
 
     def _setup_copy_split(self) -> None:
-        every = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size)
+        every = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size, action_stride=self.action_stride)
         train, val = split_copies(every.copies_per_episode, self.val_fraction, self.split_seed)
         self.train_dataset = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size, keep_copies=train,
-                                              label_keys=self.label_keys)
+                                              label_keys=self.label_keys, action_stride=self.action_stride)
         self.coverage = demo_coverage(len(self.episodes), (e for e, _ in train))
         if val:
             self.val_dataset = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size,
                                                 camera_names=self.train_dataset.camera_names, keep_copies=val,
                                                 label_keys=self.label_keys,
-                                                label_stats=self.train_dataset.label_stats)
+                                                label_stats=self.train_dataset.label_stats,
+                                                action_stride=self.action_stride)
         self.stats = self._with_label_stats(self.train_dataset.normalization_stats())
 
     def epoch_items(self) -> int:

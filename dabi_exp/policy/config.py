@@ -29,6 +29,11 @@ class BackboneConfig:
 @dataclass
 class BiActConfig:
     chunk_size: int = 100  # k: actions predicted per step (at camera rate); the batch size is data.batch_size
+    # The action grid: the k predicted actions lie `action_stride` camera frames apart (frames
+    # s, 2s, ..., ks after the observation), a horizon of k*s frames, and inference interpolates
+    # them linearly back to one action per camera frame (ACT predicts 2 s at 50 Hz). 1 (the
+    # default) is the original chunk of the next k frames, bit for bit.
+    action_stride: int = 1
     lr: float = 1e-5  # transformer / heads learning rate
     weight_decay: float = 1e-4
     kl_weight: float = 10.0  # beta
@@ -133,7 +138,7 @@ class BiActConfig:
             if not cond:
                 raise ValueError(f"model.{key} {what}, got {getattr_path(self, key)!r}")
 
-        for key in ("chunk_size", "hidden_dim", "dim_feedforward", "enc_layers", "dec_layers",
+        for key in ("chunk_size", "action_stride", "hidden_dim", "dim_feedforward", "enc_layers", "dec_layers",
                     "style_enc_layers", "nheads", "latent_dim", "state_dim", "action_dim"):
             value = getattr(self, key)
             need(isinstance(value, int) and not isinstance(value, bool) and value >= 1, key,

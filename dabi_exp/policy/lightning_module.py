@@ -53,7 +53,9 @@ class BiActLightningModule(PolicyModule):
         self.cfg = cfg
         self.camera_names = list(camera_names)
         self.image_shape = tuple(int(s) for s in image_shape)
-        self.chunk_size, self.state_dim, self.action_dim = cfg.chunk_size, cfg.state_dim, cfg.action_dim
+        # actions per prediction at camera rate (the protocol's chunk): k, or k*s on a coarser grid
+        self.chunk_size = cfg.chunk_size * cfg.action_stride
+        self.state_dim, self.action_dim = cfg.state_dim, cfg.action_dim
         self.normalizer = Normalizer(cfg.state_dim, cfg.action_dim)
         if stats is not None:
             self.normalizer.set_stats(stats)
@@ -142,9 +144,28 @@ class BiActLightningModule(PolicyModule):
     # -- inference helper -------------------------------------------------------------------
     @torch.no_grad()
     def predict_actions(self, images: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
-        """uint8 [B, n, 3, H, W], state [B, 15] in robot units -> actions [B, k, 15], robot units, z = 0."""
+        """uint8 [B, n, 3, H, W], state [B, 15] in robot units -> actions [B, k*s, 15] (one per
+        camera frame; s = ``model.action_stride``), robot units, z = 0."""
         pred, _, _ = self.model(images, self.normalizer.normalize_state(state.float()))
-        return self.normalizer.unnormalize_action(pred.float())
+        actions = self.normalizer.unnormalize_action(pred.float())
+        if self.cfg.action_stride > 1:
+            actions = per_frame_actions(actions, self.cfg.action_stride)
+        return actions
+
+
+def per_frame_actions(anchors: torch.Tensor, stride: int) -> torch.Tensor:
+    """[B, k, D] actions at frames s, 2s, .., ks after the observation -> [B, k*s, D] at frames
+    1 .. ks: linear between neighbouring anchors, extrapolated from the first two before frame s
+    (a single anchor is held)."""
+    k = anchors.shape[1]
+    if k == 1:
+        return anchors.expand(-1, stride, -1).clone()
+    frames = torch.arange(1, k * stride + 1, dtype=anchors.dtype, device=anchors.device)
+    pos = frames / stride - 1.0  # in anchor units: anchor j sits at j
+    lo = pos.floor().clamp(0, k - 2).long()
+    frac = (pos - lo.to(pos.dtype)).view(1, -1, 1)
+    a, b = anchors[:, lo], anchors[:, lo + 1]
+    return a + frac * (b - a)
 
 
 def random_shift(images: torch.Tensor, pad: int) -> torch.Tensor:

@@ -147,7 +147,9 @@ def build_datamodule(cfg: DictConfig, plan: RunPlan, episodes):
                           split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers,
                           sampling=str(cfg.data.get("sampling", "frames")),
                           split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed),
-                          label_keys=plan.model.cls.label_keys(plan.model.config))
+                          label_keys=plan.model.cls.label_keys(plan.model.config),
+                          # a user's policy without an action grid: the next chunk_size frames
+                          action_stride=int(getattr(plan.model.config, "action_stride", 1)))
 
 
 def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None = None) -> dict | None:
