@@ -5,6 +5,7 @@ name: bi_act
 # The policy class (a dabi_exp.policy.PolicyModule); the keys below are its config.
 _target_: dabi_exp.policy.BiActLightningModule
 chunk_size: 100           # [ACT] k; Bi-ACT's k is unpublished (assumption). Actions at camera rate (100 Hz).
+action_stride: 1          # camera frames between the chunk's actions (s > 1: a k*s horizon, interpolated)
 lr: 1.0e-5                # [ACT] transformer + heads
 weight_decay: 1.0e-4      # [ACT] AdamW
 kl_weight: 10.0           # [ACT] beta

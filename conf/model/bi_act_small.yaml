@@ -6,6 +6,7 @@ name: bi_act_small
 # The policy class (a dabi_exp.policy.PolicyModule); the keys below are its config.
 _target_: dabi_exp.policy.BiActLightningModule
 chunk_size: 20            # 0.2 s at 100 Hz
+action_stride: 1          # camera frames between the chunk's actions (s > 1: a k*s horizon, interpolated)
 lr: 1.0e-4
 weight_decay: 1.0e-4
 kl_weight: 10.0
