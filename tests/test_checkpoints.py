@@ -191,3 +191,16 @@ def test_a_full_disk_during_a_results_write_keeps_the_previous_results(tmp_path,
     monkeypatch.undo()
     assert json.loads(path.read_text()) == old
     assert [p.name for p in path.parent.iterdir()] == ["results.json"]
+
+
+def test_provenance_names_the_code_at_the_start_of_training(monkeypatch):
+    from dabi_exp.policy.checkpoints import ProvenanceCallback
+    from dabi_exp.run import provenance as prov
+
+    head = {"now": "0.1.0+git.aaaaaaa"}  # what git describe would say at each moment
+    monkeypatch.setattr(prov, "code_version", prov.functools.lru_cache(maxsize=1)(lambda: head["now"]))
+    ProvenanceCallback().on_fit_start(None, None)  # training starts at aaaaaaa
+    head["now"] = "0.1.0+git.bbbbbbb"  # a commit while it trains
+    saved: dict = {}
+    ProvenanceCallback().on_save_checkpoint(None, None, saved)
+    assert saved["provenance"]["code_version"] == "0.1.0+git.aaaaaaa"
