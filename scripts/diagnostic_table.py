@@ -13,6 +13,8 @@ For each it prints:
 - at the grasp (trials that closed the gripper): the median tool - object xy error and height, and
   the median follower and predicted-leader grip force, for the trials that picked and those that
   did not; with ``--demos`` the same grip forces over the recorded demos, for comparison;
+- the aim: how far the tool's xy at the close follows the object's placement (gain 1: it goes
+  where the object is; 0: to one spot whatever the placement);
 - how much the executed chunks disagreed (``trials[].chunks``), averaged over trials;
 - the evaluation's own CPU seconds (``timing.cpu_seconds``).
 
@@ -95,6 +97,37 @@ def grasp_row(name: str, data: dict) -> list[str]:
     return out
 
 
+# a grasp counts for the aim only if the object was still where it was placed (the miss log gives
+# the tool - object error at the close, and the object's placement at reset)
+AIM_STILL_M = 0.005
+
+
+def aim_row(name: str, data: dict) -> list[str]:
+    """How far the tool follows the object: per table axis, the least-squares gain of the tool's xy
+    at the close command on the object's placed xy (1 = goes where the object is, 0 = goes to
+    one spot whatever the placement), its R², and the scatter left around that line."""
+    placed, tool = [], []
+    for _, t in trials_of(data):
+        g = (t.get("miss_log") or {}).get("grasp") or {}
+        p = t.get("placement") or {}
+        if g.get("closed") and "object_xy" in p and g.get("object_moved_m", 1.0) < AIM_STILL_M:
+            xy = np.asarray(p["object_xy"][:2], float)
+            placed.append(xy)
+            tool.append(xy + np.asarray(g["tool_minus_object_xy_m"], float))
+    out = [name, str(len(placed))]
+    if len(placed) < 3:
+        return out + ["—"] * 6
+    X, T = np.asarray(placed), np.asarray(tool)
+    for ax in (0, 1):
+        A = np.column_stack([X[:, ax], np.ones(len(X))])
+        coef = np.linalg.lstsq(A, T[:, ax], rcond=None)[0]
+        resid = T[:, ax] - A @ coef
+        total = float(((T[:, ax] - T[:, ax].mean()) ** 2).sum())
+        r2 = 1.0 - float((resid ** 2).sum()) / total if total > 0 else float("nan")
+        out += [f"{coef[0]:.2f}", f"{r2:.2f}", f"{100 * float(resid.std()):.2f}"]
+    return out
+
+
 def chunk_row(name: str, data: dict) -> list[str]:
     keys = ("overlap_angle_std_rad", "overlap_torque_std", "newest_vs_action_angle_rad", "newest_weight",
             "requery_angle_jump_rad", "requery_torque_jump")
@@ -161,6 +194,10 @@ def main(argv: list[str] | None = None) -> int:
         demo = demo_grip_forces(args.demos)
         print(f"\nRecorded demos ({len(demo)} with a close command): median follower grip "
               f"{_median([f['follower_n'] for f in demo])} N, leader grip {_median([f['leader_n'] for f in demo])} N")
+    print(f"\n## Aim: the tool's xy at the close against the object's placement (trials that closed with the "
+          f"object moved under {AIM_STILL_M * 1000:.0f} mm)\n")
+    print(md(["eval", "n", "x gain", "x R²", "x scatter cm", "y gain", "y R²", "y scatter cm"],
+             [aim_row(n, d) for n, d in loaded]))
     print("\n## How much the executed chunks disagree (mean over trials)\n")
     print(md(["eval", "overlap angle SD rad", "overlap torque SD", "newest - executed rad", "newest weight",
               "re-query angle jump rad", "re-query torque jump"], [chunk_row(n, d) for n, d in loaded]))

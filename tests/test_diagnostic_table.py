@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
 from test_report_helpers import results
 
 from dabi_exp.formats.results import write_results
@@ -54,3 +55,26 @@ def test_rows_split_trained_range_and_count_losses(tmp_path, capsys):
 def test_no_results_is_an_error(tmp_path, capsys):
     assert diagnostic_table.main([str(tmp_path)]) == 2
     assert "no */results.json" in capsys.readouterr().err
+
+
+def _aimed(gain: float, n: int = 8) -> dict:
+    """Trials whose tool closes at ``gain`` x the object's offset from (0.13, 0.15)."""
+    data = results("downsample", 0, {"foam_ball": [5] * n})
+    for k, t in enumerate(data["objects"][0]["trials"]):
+        off = np.array([0.01 * (k - n / 2), 0.004 * ((k * 3) % n - n / 2)])
+        obj = np.array([0.13, 0.15]) + off
+        err = (gain - 1.0) * off  # tool - object
+        t["placement"] = {"object_xy": obj.tolist(), "in_demo_range": True}
+        t["miss_log"] = {"lost_at": None, "cause": None,
+                         "grasp": {"closed": True, "tool_minus_object_xy_m": err.tolist(), "object_moved_m": 0.0}}
+    return data
+
+
+def test_the_aim_gain_says_how_far_the_tool_follows_the_object():
+    assert diagnostic_table.aim_row("a", _aimed(1.0))[1:] == ["8", "1.00", "1.00", "0.00", "1.00", "1.00", "0.00"]
+    half = diagnostic_table.aim_row("b", _aimed(0.5))
+    assert half[2] == "0.50" and half[5] == "0.50"
+    pushed = _aimed(1.0)
+    for t in pushed["objects"][0]["trials"][:6]:  # an object pushed away is no measure of the aim
+        t["miss_log"]["grasp"]["object_moved_m"] = 0.02
+    assert diagnostic_table.aim_row("c", pushed)[1:] == ["2"] + ["—"] * 6
