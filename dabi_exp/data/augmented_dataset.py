@@ -18,6 +18,9 @@ from dabi_exp.formats.recording import STATE_DIM, Episode
 
 # Per-dimension std floor: a joint that never moves in the demos must not blow up normalisation.
 MIN_STD = 1e-2
+# The oracle inputs' floor (model.oracle_inputs; meta.yaml units, m for xy): a quantity the demos
+# never vary (a cabinet that does not move) normalises to 0 instead of dividing by 0.
+ORACLE_MIN_STD = 1e-3
 
 
 class AugmentedDataset(Dataset):
@@ -31,11 +34,16 @@ class AugmentedDataset(Dataset):
     def __init__(self, episodes: Sequence[Episode], augmenter: Augmenter, chunk_size: int,
                  camera_names: Sequence[str] | None = None,
                  keep_copies: Collection[tuple[int, int]] | None = None,
-                 label_keys: Sequence[str] = (), label_stats: dict[str, np.ndarray] | None = None):
+                 label_keys: Sequence[str] = (), label_stats: dict[str, np.ndarray] | None = None,
+                 oracle_keys: Sequence[str] = (), oracle_stats: dict[str, np.ndarray] | None = None):
         """``keep_copies``: the (episode position, copy) pairs to serve (default all); the others'
         plans are blanked to -1, so they yield no samples and no normalisation statistics.
         ``label_keys``: per-episode ``meta.yaml`` labels (numbers or lists of numbers) served as
-        ``labels`` float32[L], normalised by ``label_stats`` (default: these episodes' own)."""
+        ``labels`` float32[L], normalised by ``label_stats`` (default: these episodes' own).
+        ``oracle_keys``: per-episode ``meta.yaml`` values the policy is given as input
+        (``model.oracle_inputs``), served raw as ``oracle`` float32[L]; ``oracle_stats``
+        (``oracle_mean``/``oracle_std``, default these episodes' own) go into the checkpoint's
+        normaliser, which normalises them in training and at inference alike."""
         if not episodes:
             raise ValueError("AugmentedDataset: no episodes given")
         if int(chunk_size) != chunk_size or chunk_size < 1:
@@ -77,6 +85,15 @@ class AugmentedDataset(Dataset):
             self.label_stats = label_stats or {"label_mean": raw.mean(0).astype(np.float32),
                                                "label_std": np.maximum(raw.std(0), 1e-6).astype(np.float32)}
             self.labels = ((raw - self.label_stats["label_mean"]) / self.label_stats["label_std"]).astype(np.float32)
+        self.oracle_keys = list(oracle_keys)
+        self.oracle: np.ndarray | None = None  # float32 [episodes, L], raw (meta.yaml units)
+        self.oracle_stats: dict[str, np.ndarray] | None = None
+        if self.oracle_keys:
+            raw = np.stack([episode_labels(ep, self.oracle_keys, "model.oracle_inputs") for ep in self.episodes])
+            self.oracle = raw.astype(np.float32)
+            self.oracle_stats = oracle_stats or {
+                "oracle_mean": raw.mean(0).astype(np.float32),
+                "oracle_std": np.maximum(raw.std(0), ORACLE_MIN_STD).astype(np.float32)}
 
     def _check_cameras(self) -> tuple[int, int]:
         shapes = set()
@@ -139,6 +156,8 @@ class AugmentedDataset(Dataset):
         }
         if self.labels is not None:
             item["labels"] = torch.from_numpy(self.labels[e].copy())
+        if self.oracle is not None:
+            item["oracle"] = torch.from_numpy(self.oracle[e].copy())
         return item
 
     def batch(self, indices) -> dict[str, torch.Tensor]:
@@ -176,6 +195,8 @@ class AugmentedDataset(Dataset):
                "actions": torch.from_numpy(actions), "is_pad": torch.from_numpy(is_pad)}
         if self.labels is not None:
             out["labels"] = torch.from_numpy(self.labels[rows[:, 0]])
+        if self.oracle is not None:
+            out["oracle"] = torch.from_numpy(self.oracle[rows[:, 0]])
         return out
 
     def normalization_stats(self) -> dict[str, np.ndarray]:
@@ -201,20 +222,22 @@ class AugmentedDataset(Dataset):
                 f"chunk {self.chunk_size}, state {STATE_DIM}-d")
 
 
-def episode_labels(ep: Episode, keys: Sequence[str]) -> np.ndarray:
+def episode_labels(ep: Episode, keys: Sequence[str], option: str = "model.aux_targets") -> np.ndarray:
     """The numbers ``meta.yaml`` holds under ``keys``, concatenated (float64[L]); ValueError naming
-    the file and key for a missing or non-numeric label (e.g. real recordings without placements)."""
+    the file, the key and ``option`` (the model key that asked for them) for a missing or
+    non-numeric label (e.g. real recordings without placements)."""
     where = f"{ep.path / 'meta.yaml'}" if ep.path is not None else f"episode {ep.name}"
+    what = "the auxiliary head" if option == "model.aux_targets" else "the policy's oracle input"
     values: list[float] = []
     for key in keys:
         if key not in ep.meta:
-            raise ValueError(f"{where}: label {key!r} (model.aux_targets) is missing; the auxiliary "
-                             f"head needs it in every episode (sim recordings carry object_xy and cabinet_xy)")
+            raise ValueError(f"{where}: label {key!r} ({option}) is missing; {what} "
+                             f"needs it in every episode (sim recordings carry object_xy and cabinet_xy)")
         v = np.asarray(ep.meta[key], dtype=object).reshape(-1)
         try:
             values += [float(x) for x in v]
         except (TypeError, ValueError):
-            raise ValueError(f"{where}: label {key!r} must be a number or a list of numbers, "
+            raise ValueError(f"{where}: label {key!r} ({option}) must be a number or a list of numbers, "
                              f"got {ep.meta[key]!r}") from None
     return np.asarray(values, dtype=np.float64)
 

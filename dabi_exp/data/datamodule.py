@@ -36,10 +36,12 @@ class DabiDataModule(L.LightningDataModule):
     def __init__(self, episodes: Sequence[Episode], augmenter: Augmenter, chunk_size: int,
                  batch_size: int, val_fraction: float = 0.2, split_seed: int = 1234,
                  num_workers: int = 0, sampling: str = "frames", split: str = "episodes",
-                 seed: int = 0, label_keys: Sequence[str] = ()):
+                 seed: int = 0, label_keys: Sequence[str] = (), oracle_keys: Sequence[str] = ()):
         """``sampling``: ``frames`` | ``episodes`` (see data/sampling.py); ``split``: the
         validation unit, ``episodes`` | ``copies`` (data/split.py); ``seed``: episodic draws;
-        ``label_keys``: per-episode meta.yaml labels the policy trains on (``labels`` in batches)."""
+        ``label_keys``: per-episode meta.yaml labels the policy trains on (``labels`` in batches);
+        ``oracle_keys``: per-episode meta.yaml values it is given as input (``oracle`` in batches,
+        their ``oracle_mean``/``oracle_std`` in ``stats``)."""
         super().__init__()
         if int(batch_size) != batch_size or batch_size < 1:
             raise ValueError(f"data.batch_size must be an integer >= 1, got {batch_size}")
@@ -54,6 +56,7 @@ class DabiDataModule(L.LightningDataModule):
         self.split = check_split(split)
         self.seed = int(seed)
         self.label_keys = list(label_keys)
+        self.oracle_keys = list(oracle_keys)
         self.val_fraction, self.split_seed = float(val_fraction), int(split_seed)
         self.train_idx, self.val_idx = split_episodes(len(self.episodes), val_fraction, split_seed) \
             if self.split == "episodes" else (list(range(len(self.episodes))), [])
@@ -69,32 +72,39 @@ class DabiDataModule(L.LightningDataModule):
             self._setup_copy_split()
             return
         self.train_dataset = AugmentedDataset([self.episodes[i] for i in self.train_idx],
-                                              self.augmenter, self.chunk_size, label_keys=self.label_keys)
+                                              self.augmenter, self.chunk_size, label_keys=self.label_keys,
+                                              oracle_keys=self.oracle_keys)
         self.coverage = demo_coverage(len(self.episodes), self.train_idx)
         if self.val_idx:
             self.val_dataset = AugmentedDataset([self.episodes[i] for i in self.val_idx],
                                                 self.augmenter, self.chunk_size,
                                                 camera_names=self.train_dataset.camera_names,
                                                 label_keys=self.label_keys,
-                                                label_stats=self.train_dataset.label_stats)
+                                                label_stats=self.train_dataset.label_stats,
+                                                oracle_keys=self.oracle_keys,
+                                                oracle_stats=self.train_dataset.oracle_stats)
         self.stats = self._with_label_stats(self.train_dataset.normalization_stats())
 
     def _with_label_stats(self, stats: dict) -> dict:
         if self.train_dataset.label_stats is not None:
             stats = {**stats, **self.train_dataset.label_stats}
+        if self.train_dataset.oracle_stats is not None:
+            stats = {**stats, **self.train_dataset.oracle_stats}
         return stats
 
     def _setup_copy_split(self) -> None:
         every = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size)
         train, val = split_copies(every.copies_per_episode, self.val_fraction, self.split_seed)
         self.train_dataset = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size, keep_copies=train,
-                                              label_keys=self.label_keys)
+                                              label_keys=self.label_keys, oracle_keys=self.oracle_keys)
         self.coverage = demo_coverage(len(self.episodes), (e for e, _ in train))
         if val:
             self.val_dataset = AugmentedDataset(self.episodes, self.augmenter, self.chunk_size,
                                                 camera_names=self.train_dataset.camera_names, keep_copies=val,
                                                 label_keys=self.label_keys,
-                                                label_stats=self.train_dataset.label_stats)
+                                                label_stats=self.train_dataset.label_stats,
+                                                oracle_keys=self.oracle_keys,
+                                                oracle_stats=self.train_dataset.oracle_stats)
         self.stats = self._with_label_stats(self.train_dataset.normalization_stats())
 
     def epoch_items(self) -> int:

@@ -5,7 +5,9 @@ Shapes (B batch, n cameras, k chunk, d hidden):
   masked out) -> CLS output -> (mu, logvar) of the 32-d latent z; reparameterised when training,
   z = mu in eval with actions given, z = 0 when no actions are given (inference);
 - encoder: [z token, state token, n*h*w image tokens] with learned embeddings for the first two
-  and a 2-D sine embedding for the image tokens (same for every camera, as in ACT);
+  and a 2-D sine embedding for the image tokens (same for every camera, as in ACT); with
+  ``model.oracle_inputs`` one more token after the state's, the projected oracle vector with its
+  own learned position;
 - decoder: k learned queries cross-attending the encoder memory -> k x 15 leader actions.
 State and actions come in normalised; images come in as uint8 and are normalised here.
 """
@@ -62,9 +64,10 @@ class SpatialSoftmax(nn.Module):
 
 class BiActModel(nn.Module):
     def __init__(self, cfg: BiActConfig, load_backbone_weights: bool = True, n_cameras: int = 2,
-                 aux_dim: int = 0) -> None:
+                 aux_dim: int = 0, oracle_dim: int = 0) -> None:
         """``n_cameras``: inputs per sample (keypoint embeddings are per camera); ``aux_dim``: outputs
-        of the training-only auxiliary head (0 = none)."""
+        of the training-only auxiliary head (0 = none); ``oracle_dim``: width of the oracle vector
+        (``model.oracle_inputs``; 0 = no oracle token)."""
         super().__init__()
         self.cfg = cfg
         d, k = cfg.hidden_dim, cfg.chunk_size
@@ -103,6 +106,12 @@ class BiActModel(nn.Module):
         self.decoder = Decoder(cfg.dec_layers, d, cfg.nheads, cfg.dim_feedforward, cfg.dropout)
         self.query_embed = nn.Embedding(k, d)
         self.action_head = nn.Linear(d, cfg.action_dim)
+        # model.oracle_inputs: built last, so every other parameter draws the init it draws without
+        # the option; its own position (extra_pos_embed keeps its two rows)
+        self.oracle_dim = int(oracle_dim)
+        if self.oracle_dim:
+            self.oracle_proj = nn.Linear(self.oracle_dim, d)
+            self.oracle_pos = nn.Embedding(1, d)
         self._pos_cache: dict[tuple, torch.Tensor] = {}
         self.channels_last = False  # backbone input in NHWC (trainer.channels_last)
 
@@ -162,11 +171,23 @@ class BiActModel(nn.Module):
         actions: torch.Tensor | None = None,
         is_pad: torch.Tensor | None = None,
         return_aux: bool = False,
+        oracle: torch.Tensor | None = None,
     ):
         """Returns (normalised actions [B, k, action_dim], mu, logvar); mu/logvar None without
         actions or with ``use_cvae`` off. ``return_aux`` appends the auxiliary head's output
-        [B, aux_dim] (training only; needs a model built with ``aux_dim``)."""
+        [B, aux_dim] (training only; needs a model built with ``aux_dim``). ``oracle``: the
+        normalised oracle vector [B, oracle_dim], required by (and only by) a model built with
+        ``oracle_dim``."""
         b = state.shape[0]
+        if self.oracle_dim:
+            if oracle is None:
+                raise ValueError(f"BiActModel: model.oracle_inputs={list(self.cfg.oracle_inputs)} needs the "
+                                 f"oracle vector [B, {self.oracle_dim}], got none")
+            if tuple(oracle.shape) != (b, self.oracle_dim):
+                raise ValueError(f"BiActModel: oracle (model.oracle_inputs) has shape {list(oracle.shape)}, "
+                                 f"expected [{b}, {self.oracle_dim}]")
+        elif oracle is not None:
+            raise ValueError("BiActModel: an oracle vector was given to a model without model.oracle_inputs")
         if self.state_mask is not None:  # model.state_channels: the left-out quantities read as their mean
             state = state * self.state_mask.to(state.dtype)
         if actions is not None and self.cfg.use_cvae:
@@ -177,9 +198,15 @@ class BiActModel(nn.Module):
             z = torch.zeros(b, self.cfg.latent_dim, device=state.device, dtype=state.dtype)
         img_tokens, img_pos = self.encode_images(images)
         state_token = self.state_token(state)
-        src = torch.cat([self.latent_out_proj(z).unsqueeze(1), state_token.unsqueeze(1),
-                         img_tokens.to(z.dtype)], dim=1)
-        pos = torch.cat([self.extra_pos_embed.weight.unsqueeze(0).to(img_pos.dtype), img_pos], dim=1)
+        if self.oracle_dim:  # [z, state, oracle, images]; never dropped (state_dropout is the state's)
+            src = torch.cat([self.latent_out_proj(z).unsqueeze(1), state_token.unsqueeze(1),
+                             self.oracle_proj(oracle.to(z.dtype)).unsqueeze(1), img_tokens.to(z.dtype)], dim=1)
+            pos = torch.cat([self.extra_pos_embed.weight.unsqueeze(0).to(img_pos.dtype),
+                             self.oracle_pos.weight.unsqueeze(0).to(img_pos.dtype), img_pos], dim=1)
+        else:
+            src = torch.cat([self.latent_out_proj(z).unsqueeze(1), state_token.unsqueeze(1),
+                             img_tokens.to(z.dtype)], dim=1)
+            pos = torch.cat([self.extra_pos_embed.weight.unsqueeze(0).to(img_pos.dtype), img_pos], dim=1)
         memory = self.encoder(src, pos=pos)
         query_pos = self.query_embed.weight.unsqueeze(0).expand(b, -1, -1)
         hs = self.decoder(torch.zeros_like(query_pos), memory, pos=pos, query_pos=query_pos)

@@ -79,12 +79,21 @@ class BiActConfig:
     # refused. Never used at inference.
     aux_targets: list[str] = field(default_factory=list)
     aux_weight: float = 0.0
+    # Oracle state (a sim-only diagnostic, never a study default): these per-episode meta.yaml
+    # keys (numbers or lists of numbers, e.g. object_xy, cabinet_xy) are given to the policy as one
+    # more encoder token, in training from each demo's meta.yaml and in evaluation from the trial's
+    # true scene. It measures the ceiling of perfect perception of the placement. [] = off (the
+    # model, its parameters and its checkpoints are those without the option, bit for bit).
+    oracle_inputs: list[str] = field(default_factory=list)
     state_dim: int = 15
     action_dim: int = 15
     backbone: BackboneConfig = field(default_factory=BackboneConfig)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        out = asdict(self)
+        if not out["oracle_inputs"]:  # off: the checkpoint's hyper-parameters as before the option
+            out.pop("oracle_inputs")
+        return out
 
     @property
     def equal_action_weights(self) -> bool:
@@ -175,6 +184,11 @@ class BiActConfig:
         self.aux_targets = list(self.aux_targets)
         need(not (self.aux_weight > 0 and not self.aux_targets), "aux_targets",
              "must name at least one meta.yaml label when model.aux_weight > 0")
+        need(isinstance(self.oracle_inputs, (list, tuple))
+             and all(isinstance(k, str) and k for k in self.oracle_inputs)
+             and len(set(self.oracle_inputs)) == len(self.oracle_inputs),
+             "oracle_inputs", "must be a list of distinct meta.yaml keys (e.g. [object_xy, cabinet_xy]), or []")
+        self.oracle_inputs = list(self.oracle_inputs)
         need(self.backbone.name in BACKBONES, "backbone.name", f"must be one of {list(BACKBONES)}")
         need(_is_num(self.backbone.lr) and self.backbone.lr >= 0, "backbone.lr", "must be >= 0")
         if self.backbone.name == "small_cnn":

@@ -28,6 +28,29 @@ class InferencePolicy:
         self.action_dim: int = int(getattr(module, "action_dim", 15))
         self.config = getattr(module, "cfg", None)
         self.provenance: dict | None = None
+        # model.oracle_inputs: the meta.yaml keys this policy is given besides images and state
+        # (evaluation hands each trial's true values), and their width; () and 0 for other policies
+        self.oracle_inputs: tuple[str, ...] = tuple(getattr(module, "oracle_inputs", ()) or ())
+        self.oracle_dim: int = int(getattr(module, "oracle_dim", 0) or 0)
+
+    def _oracle_tensor(self, oracle, rows: int | None) -> torch.Tensor | None:
+        """The oracle input as float32 [B, L] (``rows`` None: one observation, [L]); ValueError
+        naming model.oracle_inputs when a policy that needs it gets none or the wrong shape."""
+        if not self.oracle_inputs:
+            if oracle is not None:
+                raise ValueError("an oracle input was given to a policy trained without model.oracle_inputs")
+            return None
+        if oracle is None:
+            raise ValueError(f"this policy was trained with model.oracle_inputs={list(self.oracle_inputs)} and "
+                             "needs their values with every call (oracle=...); none were given")
+        t = torch.as_tensor(np.asarray(oracle, dtype=np.float32))
+        want = (self.oracle_dim,) if rows is None else (rows, self.oracle_dim)
+        if tuple(t.shape) != want:
+            raise ValueError(f"oracle input (model.oracle_inputs={list(self.oracle_inputs)}) has shape "
+                             f"{tuple(t.shape)}, expected {want}")
+        if not torch.isfinite(t).all():
+            raise ValueError(f"oracle input (model.oracle_inputs={list(self.oracle_inputs)}) holds NaN/inf")
+        return (t if rows is not None else t.unsqueeze(0)).to(self.device)
 
     def _images_tensor(self, images) -> torch.Tensor:
         if isinstance(images, Mapping):
@@ -48,18 +71,24 @@ class InferencePolicy:
         return t.unsqueeze(0).to(self.device)
 
     @torch.inference_mode()
-    def __call__(self, images, state) -> np.ndarray:
+    def __call__(self, images, state, oracle=None) -> np.ndarray:
+        """``oracle``: float32[L], the raw values of ``model.oracle_inputs`` (only for such a policy)."""
         img = self._images_tensor(images)
         st = torch.as_tensor(np.asarray(state, dtype=np.float32), device=self.device)
         if st.shape != (self.state_dim,):
             raise ValueError(f"state shape {tuple(st.shape)} != ({self.state_dim},)")
-        out = self.module.predict_actions(img, st.unsqueeze(0))[0]
+        orc = self._oracle_tensor(oracle, None)
+        if orc is None:  # the call of every policy without oracle inputs, unchanged
+            out = self.module.predict_actions(img, st.unsqueeze(0))[0]
+        else:
+            out = self.module.predict_actions(img, st.unsqueeze(0), oracle=orc)[0]
         return out.cpu().numpy().astype(np.float32, copy=False)
 
     @torch.inference_mode()
-    def predict_batch(self, images, states) -> np.ndarray:
+    def predict_batch(self, images, states, oracles=None) -> np.ndarray:
         """``B`` observations at once (lock-step evaluation of B envs): ``images`` uint8
-        [B, n_cams, 3, H, W], ``states`` float32 [B, 15] -> float32 [B, k, 15]. Row b equals
+        [B, n_cams, 3, H, W], ``states`` float32 [B, 15] (and ``oracles`` float32 [B, L] for a
+        policy with ``model.oracle_inputs``) -> float32 [B, k, 15]. Row b equals
         ``self(images[b], states[b])`` up to float rounding (a batched matmul may sum in another
         order, ~1e-6), so trajectories can differ slightly from one-at-a-time calls."""
         img = images if isinstance(images, torch.Tensor) else torch.from_numpy(np.ascontiguousarray(images))
@@ -70,7 +99,11 @@ class InferencePolicy:
         st = torch.as_tensor(np.asarray(states, dtype=np.float32))
         if st.shape != (img.shape[0], self.state_dim):
             raise ValueError(f"batched states shape {tuple(st.shape)} != ({img.shape[0]}, {self.state_dim})")
-        out = self.module.predict_actions(img.to(self.device), st.to(self.device))
+        orc = self._oracle_tensor(oracles, int(img.shape[0]))
+        if orc is None:
+            out = self.module.predict_actions(img.to(self.device), st.to(self.device))
+        else:
+            out = self.module.predict_actions(img.to(self.device), st.to(self.device), oracle=orc)
         return out.cpu().numpy().astype(np.float32, copy=False)
 
 

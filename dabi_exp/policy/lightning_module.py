@@ -32,9 +32,12 @@ class BiActLightningModule(PolicyModule):
         stats: Mapping[str, np.ndarray] | None = None,
         load_backbone_weights: bool = True,
         aux_dim: int | None = None,
+        oracle_dim: int | None = None,
     ) -> None:
         """``aux_dim``: outputs of the auxiliary head (from a checkpoint); None = the width of
-        ``stats["label_mean"]`` when ``model.aux_weight`` > 0, else 0."""
+        ``stats["label_mean"]`` when ``model.aux_weight`` > 0, else 0. ``oracle_dim``: width of
+        the oracle vector (from a checkpoint); None = that of ``stats["oracle_mean"]`` when
+        ``model.oracle_inputs`` is set, else 0."""
         super().__init__()
         cfg = BiActConfig.from_cfg(model_cfg, check_weights_file=load_backbone_weights)  # typed: as is
         if aux_dim is None:
@@ -44,21 +47,34 @@ class BiActLightningModule(PolicyModule):
                     raise ValueError("model.aux_weight > 0 needs labelled data (model.aux_targets in every "
                                      "episode's meta.yaml); the data module gave no label statistics")
                 aux_dim = int(np.asarray(stats["label_mean"]).size)
+        if oracle_dim is None:
+            oracle_dim = 0
+            if cfg.oracle_inputs:
+                if stats is None or "oracle_mean" not in stats:
+                    raise ValueError(f"model.oracle_inputs={cfg.oracle_inputs} needs those keys in every "
+                                     "episode's meta.yaml; the data module gave no oracle statistics")
+                oracle_dim = int(np.asarray(stats["oracle_mean"]).size)
+        if bool(oracle_dim) != bool(cfg.oracle_inputs):
+            raise ValueError(f"model.oracle_inputs={cfg.oracle_inputs} does not fit an oracle width of {oracle_dim}")
         # Plain containers only, so the checkpoint loads with weights_only-style unpickling.
         hparams = {"model_cfg": cfg.to_dict(), "camera_names": list(camera_names),
                    "image_shape": [int(s) for s in image_shape], **self.checkpoint_hparams(cfg)}
         if aux_dim:
             hparams["aux_dim"] = int(aux_dim)  # only when used: checkpoints of the defaults unchanged
+        if oracle_dim:
+            hparams["oracle_dim"] = int(oracle_dim)  # likewise
         self.save_hyperparameters(hparams)
         self.cfg = cfg
         self.camera_names = list(camera_names)
         self.image_shape = tuple(int(s) for s in image_shape)
         self.chunk_size, self.state_dim, self.action_dim = cfg.chunk_size, cfg.state_dim, cfg.action_dim
-        self.normalizer = Normalizer(cfg.state_dim, cfg.action_dim)
+        # model.oracle_inputs: the meta.yaml keys the policy is given, and their width
+        self.oracle_inputs, self.oracle_dim = list(cfg.oracle_inputs), int(oracle_dim)
+        self.normalizer = Normalizer(cfg.state_dim, cfg.action_dim, oracle_dim=int(oracle_dim))
         if stats is not None:
             self.normalizer.set_stats(stats)
         self.model = BiActModel(cfg, load_backbone_weights=load_backbone_weights,
-                                n_cameras=len(self.camera_names), aux_dim=int(aux_dim))
+                                n_cameras=len(self.camera_names), aux_dim=int(aux_dim), oracle_dim=int(oracle_dim))
         if not cfg.equal_action_weights:  # model.action_weights over the quantity blocks, made once
             per = cfg.action_dim // len(STATE_QUANTITIES)
             weights = torch.tensor([cfg.action_weights[q] for q in STATE_QUANTITIES]).repeat_interleave(per)
@@ -76,11 +92,26 @@ class BiActLightningModule(PolicyModule):
         # pretrained backbone files are not needed: their weights are in the state dict
         cfg = BiActConfig.from_cfg(hparams["model_cfg"], check_weights_file=False, from_checkpoint=True)
         return cls(cfg, hparams["camera_names"], hparams["image_shape"], stats=None, load_backbone_weights=False,
-                   aux_dim=int(hparams.get("aux_dim", 0)))
+                   aux_dim=int(hparams.get("aux_dim", 0)), oracle_dim=int(hparams.get("oracle_dim", 0)))
 
     @classmethod
     def label_keys(cls, config: BiActConfig) -> tuple[str, ...]:
         return tuple(config.aux_targets) if config.aux_weight > 0 else ()
+
+    @classmethod
+    def oracle_keys(cls, config: BiActConfig) -> tuple[str, ...]:
+        return tuple(config.oracle_inputs)
+
+    def _oracle(self, oracle) -> torch.Tensor | None:
+        """The raw oracle vector [B, L] (robot-world units, as meta.yaml holds it) normalised;
+        None for a model without oracle inputs (a given one is refused by the model)."""
+        if oracle is None:
+            if self.oracle_dim:
+                raise ValueError(f"model.oracle_inputs={self.oracle_inputs}: the batch has no 'oracle' "
+                                 "(the data module must be built with the policy's oracle_keys)")
+            return None
+        oracle = torch.as_tensor(oracle).float()
+        return self.normalizer.normalize_oracle(oracle) if self.oracle_dim else oracle
 
     # -- loss -------------------------------------------------------------------------------
     def compute_loss(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -93,7 +124,7 @@ class BiActLightningModule(PolicyModule):
         if self.training and self.cfg.image_shift > 0:  # no draw when off: defaults stay bit-identical
             images = random_shift(images, self.cfg.image_shift)
         aux = self.model.aux_head is not None and "labels" in batch
-        out = self.model(images, state, actions, is_pad, return_aux=aux)
+        out = self.model(images, state, actions, is_pad, return_aux=aux, oracle=self._oracle(batch.get("oracle")))
         pred, mu, logvar = out[:3]
         l1 = masked_l1(pred.float(), actions, is_pad)
         kl = kl_divergence(mu.float(), logvar.float()) if mu is not None else torch.zeros((), device=l1.device)
@@ -141,9 +172,11 @@ class BiActLightningModule(PolicyModule):
 
     # -- inference helper -------------------------------------------------------------------
     @torch.no_grad()
-    def predict_actions(self, images: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
-        """uint8 [B, n, 3, H, W], state [B, 15] in robot units -> actions [B, k, 15], robot units, z = 0."""
-        pred, _, _ = self.model(images, self.normalizer.normalize_state(state.float()))
+    def predict_actions(self, images: torch.Tensor, state: torch.Tensor,
+                        oracle: torch.Tensor | None = None) -> torch.Tensor:
+        """uint8 [B, n, 3, H, W], state [B, 15] in robot units -> actions [B, k, 15], robot units, z = 0.
+        ``oracle`` [B, L]: the raw values of ``model.oracle_inputs`` (needed by, and only by, such a model)."""
+        pred, _, _ = self.model(images, self.normalizer.normalize_state(state.float()), oracle=self._oracle(oracle))
         return self.normalizer.unnormalize_action(pred.float())
 
 

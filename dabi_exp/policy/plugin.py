@@ -53,6 +53,13 @@ class PolicyModule(pl.LightningModule):
         actions (batches then carry ``labels`` float32 [B, L], normalised); none by default."""
         return ()
 
+    @classmethod
+    def oracle_keys(cls, config: Any) -> tuple[str, ...]:
+        """Per-episode ``meta.yaml`` keys this policy is given as input (batches then carry
+        ``oracle`` float32 [B, L], raw; evaluation hands it each trial's true values, and
+        ``predict_actions`` takes ``oracle=``); none by default."""
+        return ()
+
     def checkpoint_hparams(self, config: Any) -> dict:
         """Plain containers only (checkpoints load with weights_only unpickling)."""
         return {POLICY_CLASS_KEY: f"{type(self).__module__}.{type(self).__qualname__}"}

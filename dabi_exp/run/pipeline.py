@@ -139,7 +139,8 @@ def route_lightning_logs_through_hydra() -> None:
 
 def build_datamodule(cfg: DictConfig, plan: RunPlan, episodes):
     """The job's data module, as every job builds it: the ``data.*`` keys, the training seed (the
-    data order) and the labels its policy trains on (``label_keys``), from the plan's augmenter."""
+    data order), the labels its policy trains on (``label_keys``) and the inputs it is given
+    (``oracle_keys``), from the plan's augmenter."""
     from dabi_exp.data import DabiDataModule
 
     return DabiDataModule(episodes, plan.augmenter, chunk_size=cfg.data.chunk_size,
@@ -147,7 +148,8 @@ def build_datamodule(cfg: DictConfig, plan: RunPlan, episodes):
                           split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers,
                           sampling=str(cfg.data.get("sampling", "frames")),
                           split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed),
-                          label_keys=plan.model.cls.label_keys(plan.model.config))
+                          label_keys=plan.model.cls.label_keys(plan.model.config),
+                          oracle_keys=plan.model.cls.oracle_keys(plan.model.config))
 
 
 def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None = None) -> dict | None:
