@@ -17,7 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from dabi_exp.evaluation.placements import (  # noqa: F401 - eval_objects, trial_seed: used by importers
-    check_placement_cfg, eval_objects, evaluation_set, trial_seed)
+    check_oracle_supply, check_placement_cfg, eval_objects, evaluation_set, trial_seed)
 from dabi_exp.evaluation.preflight import preflight
 from dabi_exp.evaluation.rollout import run_trial
 from dabi_exp.evaluation.video import RolloutVideo
@@ -161,12 +161,16 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     stall_steps = int(round(float(stall) * camera_hz)) if stall else None
     video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
     plan = evaluation_set(source_cfg, eval_cfg, seed, eval_objects(eval_cfg, task), task=task)  # object-major, the same for every method/seed
+    # model.oracle_inputs: each trial hands the policy its true values (from its scene at reset)
+    oracle_inputs = tuple(getattr(policy, "oracle_inputs", ()) or ())
     # the objects that have trials, in order (eval.scenes=demos: only those with demos)
     objects = list(dict.fromkeys(t.object_name for t in plan))
     results = {"method": method, "seed": int(seed), **task.results_fields(), "checkpoint": str(checkpoint),
                "objects": [], "placement_seed": eval_cfg.get("placement_seed"),
                # evaluation's code/torch/threads, and training's as stored in the checkpoint
                "provenance": {**provenance(), "training": getattr(policy, "provenance", None)}}
+    if oracle_inputs:  # a diagnostic run says so (fields are only ever added)
+        results["oracle_inputs"] = list(oracle_inputs)
     latencies: list[float] = []
     t0 = time.perf_counter()
     errored = 0
@@ -199,8 +203,12 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     # the batched call's row count, fixed by the evaluation set (not by what a resumed run has left)
     batch_rows = min(n_envs, max(1, len(specs)))
     try:
+        if oracle_inputs and plan:  # refused before any trial where there is no true scene to read
+            check_oracle_supply(oracle_inputs, plan[0].placement, task.name)
+            if not callable(getattr(env, "placement_record", None)):
+                check_oracle_supply(oracle_inputs, None, task.name)
         if objects:  # a mismatched checkpoint fails here, not as a 0 % table
-            preflight(env, policy, objects[0], plan[0].seed, checkpoint=str(checkpoint))
+            preflight(env, policy, objects[0], plan[0].seed, checkpoint=str(checkpoint), oracle_inputs=oracle_inputs)
         bar = tqdm(total=len(specs), initial=len(finished), desc=f"evaluate {method}", unit="trial")
         if n_envs > 1:
             envs += [make_eval_env(task, source_cfg, eval_cfg) for _ in range(min(batch_rows, max(1, len(todo))) - 1)]
@@ -222,7 +230,7 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
             # every call padded to batch_rows: a trial's result does not depend on its batch-mates,
             # so a resumed evaluation (fewer trials left) equals an uninterrupted one
             run_lockstep(envs, policy, pending, make_ensembler, max_steps, stall_steps, on_done=done,
-                         stage_order=task.stages, batch_rows=batch_rows)
+                         stage_order=task.stages, batch_rows=batch_rows, oracle_inputs=oracle_inputs)
         else:
             for index in todo:
                 # a preemption signal stops the evaluation between trials (the finished ones are journaled)
@@ -230,7 +238,8 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
                 spec = specs[index]
                 video = video_of(spec["object"], spec["trial"])
                 outcome = run_trial(env, policy, make_ensembler(), spec["object"], spec["seed"],
-                                    max_steps, stall_steps, frame_sink=video, stage_order=task.stages)
+                                    max_steps, stall_steps, frame_sink=video, stage_order=task.stages,
+                                    oracle_inputs=oracle_inputs)
                 if video is not None:
                     video.close()
                 record_done(index, outcome)

@@ -30,12 +30,15 @@ from dabi_exp.evaluation.rollout import TrialOutcome, TrialRun
 def run_lockstep(envs: Sequence, policy, trials: Sequence[dict], make_ensembler: Callable[[], object],
                  max_steps: int, stall_steps: int | None = None,
                  on_done: Callable[[int, TrialOutcome], None] | None = None,
-                 stage_order: Sequence[str] | None = None, batch_rows: int | None = None) -> list[TrialOutcome]:
+                 stage_order: Sequence[str] | None = None, batch_rows: int | None = None,
+                 oracle_inputs: Sequence[str] = ()) -> list[TrialOutcome]:
     """Run ``trials`` (dicts with ``object``, ``seed`` and optional ``frame_sink``) on ``envs``,
     each env taking the next waiting trial when its current one ends; returns the outcomes in the
     order of ``trials``. ``policy.predict_batch(images [B, n, 3, H, W], states [B, 15])`` answers
     every running trial at once; ``on_done(index, outcome)`` is called as trials finish.
-    ``batch_rows`` (>= len(envs)): pad each call to this many rows, see the module docstring."""
+    ``batch_rows`` (>= len(envs)): pad each call to this many rows, see the module docstring.
+    ``oracle_inputs`` (``model.oracle_inputs``): each row's trial's true values go along as
+    ``predict_batch(..., oracles=[B, L])``, padded like the rest."""
     if not envs:
         raise ValueError("run_lockstep needs at least one env")
     if batch_rows is not None and batch_rows < len(envs):
@@ -56,7 +59,8 @@ def run_lockstep(envs: Sequence, policy, trials: Sequence[dict], make_ensembler:
             while slots[slot] is None and waiting:
                 index, spec = waiting.popleft()
                 run = TrialRun(env, make_ensembler(), spec["object"], spec["seed"], max_steps, stall_steps,
-                               frame_sink=spec.get("frame_sink"), **({"stage_order": stage_order} if stage_order else {}))
+                               frame_sink=spec.get("frame_sink"), oracle_inputs=oracle_inputs,
+                               **({"stage_order": stage_order} if stage_order else {}))
                 run.start()
                 slots[slot] = (index, run)
                 if run.done:  # max_steps < 1
@@ -74,11 +78,15 @@ def run_lockstep(envs: Sequence, policy, trials: Sequence[dict], make_ensembler:
             t0 = time.perf_counter()
             images = np.stack([queries[i][0] for i in asking])
             states = np.stack([queries[i][1] for i in asking])
+            oracles = np.stack([slots[active[i]][1].oracle for i in asking]) if oracle_inputs else None
             pad = (batch_rows or 0) - len(asking)
             if pad > 0:  # the same call shape every step, whatever is still running
                 images = np.concatenate([images, np.repeat(images[:1], pad, axis=0)])
                 states = np.concatenate([states, np.repeat(states[:1], pad, axis=0)])
-            answers = policy.predict_batch(images, states)[: len(asking)]
+                if oracles is not None:
+                    oracles = np.concatenate([oracles, np.repeat(oracles[:1], pad, axis=0)])
+            answers = (policy.predict_batch(images, states) if oracles is None
+                       else policy.predict_batch(images, states, oracles=oracles))[: len(asking)]
             call = time.perf_counter() - t0  # every asking trial waited for the whole batched call
             for i, answer in zip(asking, answers):
                 chunks[i] = answer

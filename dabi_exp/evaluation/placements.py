@@ -117,3 +117,24 @@ def demo_scenes(recordings_root) -> list[tuple[str, int]]:
             raise ValueError(f"eval.scenes=demos: {d / 'meta.yaml'} has no object/seed (not a sim demo)")
         out.append((str(meta["object"]), int(meta["seed"])))
     return out
+
+
+def check_oracle_supply(keys, placement: dict | None, task_name: str) -> None:
+    """ValueError naming ``model.oracle_inputs`` unless every key is a number or a list of numbers
+    in a trial's placement record (``placement``: what the task's ``sim.placements`` hook gives
+    for a trial, the env's ``placement_record()`` at reset). Checked before any trial runs: the
+    oracle state needs the true scene, which only a sim's trials have (a policy rolled out on a
+    task without placements, or evaluated from recordings, has none)."""
+    keys = list(keys or ())
+    if not keys:
+        return
+    if placement is None:
+        raise ValueError(f"model.oracle_inputs={keys}: the {task_name} evaluation cannot supply the true "
+                         "values (its env source records no placement: the oracle state is a sim-only "
+                         "diagnostic; evaluate with a sim source, e.g. eval.env_source)")
+    missing = [k for k in keys if k not in placement]
+    flags = [k for k in keys if isinstance(placement.get(k), bool)]
+    if missing or flags:
+        numeric = sorted(k for k, v in placement.items() if not isinstance(v, (bool, str)))
+        raise ValueError(f"model.oracle_inputs: the {task_name} evaluation cannot supply "
+                         f"{missing + flags}; a trial's placement holds {numeric}")

@@ -11,16 +11,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from dabi_exp.evaluation.rollout import observation_images
+from dabi_exp.evaluation.rollout import call_policy, observation_images, oracle_values
 
 
 class EvaluationSetupError(ValueError):
     """The checkpoint and the evaluation env (or config) do not fit together."""
 
 
-def preflight(env, policy, object_name: str, seed: int, checkpoint: str = "the checkpoint") -> None:
-    """Reset ``env`` once and check ``policy`` against what it observes; raises
-    :class:`EvaluationSetupError`. Leaves the env reset (the first trial resets it again)."""
+def preflight(env, policy, object_name: str, seed: int, checkpoint: str = "the checkpoint",
+              oracle_inputs=()) -> None:
+    """Reset ``env`` once and check ``policy`` against what it observes (with the trial's true
+    ``oracle_inputs`` values where it takes them); raises :class:`EvaluationSetupError`. Leaves
+    the env reset (the first trial resets it again)."""
     env_cams = list(getattr(env, "camera_names", []) or [])
     missing = [c for c in policy.camera_names if env_cams and c not in env_cams]
     if missing:
@@ -55,7 +57,11 @@ def preflight(env, policy, object_name: str, seed: int, checkpoint: str = "the c
     if state.shape != (int(dim("state_dim")),):
         raise EvaluationSetupError(f"the env's state has shape {list(state.shape)}, {checkpoint} "
                                    f"expects [{dim('state_dim')}]")
-    chunk = np.asarray(policy(observation_images(obs, policy.camera_names), obs.state))
+    try:
+        oracle = oracle_values(env, oracle_inputs)
+    except ValueError as e:
+        raise EvaluationSetupError(f"{checkpoint}: {e}") from None
+    chunk = np.asarray(call_policy(policy, observation_images(obs, policy.camera_names), obs.state, oracle))
     if chunk.shape != (int(policy.chunk_size), int(dim("action_dim"))):
         raise EvaluationSetupError(f"{checkpoint} predicts chunks of shape {list(chunk.shape)}, "
                                    f"expected [{policy.chunk_size}, {dim('action_dim')}]")

@@ -60,6 +60,42 @@ class TrialOutcome:
         return out
 
 
+def oracle_values(env, keys) -> np.ndarray | None:
+    """The trial's true values of ``keys`` (``model.oracle_inputs``) as float32[L], read from the
+    env's scene after its reset (``env.placement_record()``: for the sim, the placement in the
+    world frame and units a demo's meta.yaml records); None when ``keys`` is empty. ValueError
+    naming model.oracle_inputs for an env that cannot say them."""
+    keys = list(keys or ())
+    if not keys:
+        return None
+    record = getattr(env, "placement_record", None)
+    if not callable(record):
+        raise ValueError(f"model.oracle_inputs={keys}: the {type(env).__name__} env records no placement "
+                         "(no placement_record()), so the evaluation cannot supply the true values; the "
+                         "oracle state is a sim-only diagnostic")
+    placement = record() or {}
+    values: list[float] = []
+    for key in keys:
+        if key not in placement:
+            raise ValueError(f"model.oracle_inputs: the evaluation cannot supply {key!r}: a trial's scene "
+                             f"records {sorted(placement)}")
+        v = np.asarray(placement[key], dtype=object).reshape(-1)
+        if any(isinstance(x, bool) for x in v):
+            raise ValueError(f"model.oracle_inputs: {key!r} is a flag, not a number or a list of numbers")
+        try:
+            values += [float(x) for x in v]
+        except (TypeError, ValueError):
+            raise ValueError(f"model.oracle_inputs: {key!r} must be a number or a list of numbers, "
+                             f"got {placement[key]!r}") from None
+    return np.asarray(values, dtype=np.float32)
+
+
+def call_policy(policy, images, state, oracle):
+    """``policy(images, state)``, with ``oracle=`` only when the trial has oracle inputs (so a
+    policy without the option is called exactly as before)."""
+    return policy(images, state) if oracle is None else policy(images, state, oracle=oracle)
+
+
 def observation_images(obs, camera_names) -> np.ndarray:
     """uint8 [n_cams, 3, H, W] in the policy's camera order (a blind policy, no cameras: empty)."""
     if not camera_names:
@@ -89,6 +125,7 @@ class TrialRun:
         self.steps, self.reason, self.sim_t, self.error = 0, "time limit", 0.0, None
         self.lower, self.upper = (np.asarray(a, dtype=np.float64) for a in self.env.joint_limits)
         self.obs = self.env.reset(self.object_name, self.seed)
+        self.oracle = oracle_values(self.env, self.oracle_inputs)  # this trial's scene, as reset
         if self.ensembler is not None:
             self.ensembler.reset()
         self.last_progress = 0
@@ -161,9 +198,12 @@ class TrialRun:
 
 
 def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: int,
-              stall_steps: int | None = None, frame_sink=None, stage_order=STAGES) -> TrialOutcome:
-    """Roll out one trial; ``ensembler`` None queries the chunk's first action only."""
-    run = TrialRun(env, ensembler, object_name, seed, max_steps, stall_steps, frame_sink, stage_order)
+              stall_steps: int | None = None, frame_sink=None, stage_order=STAGES,
+              oracle_inputs=()) -> TrialOutcome:
+    """Roll out one trial; ``ensembler`` None queries the chunk's first action only;
+    ``oracle_inputs``: the keys whose true values the policy is given (``oracle=``)."""
+    run = TrialRun(env, ensembler, object_name, seed, max_steps, stall_steps, frame_sink, stage_order,
+                   oracle_inputs=oracle_inputs)
     run.start()
     while not run.done:
         images, state = run.query(policy.camera_names)
@@ -171,6 +211,6 @@ def run_trial(env, policy, ensembler, object_name: str, seed: int, max_steps: in
             run.advance(None, None)
             continue
         t0 = time.perf_counter()
-        chunk = policy(images, state)
+        chunk = call_policy(policy, images, state, run.oracle)
         run.advance(chunk, time.perf_counter() - t0)
     return run.outcome()

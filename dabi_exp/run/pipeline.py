@@ -97,6 +97,12 @@ def parse_run(cfg: DictConfig) -> RunPlan:
     evaluation = EvaluationPlan.from_cfg(cfg, task=task, protocol=protocol)  # ValueError naming eval.env_source
     if cfg.eval.enabled and task.env is not None:
         check_env_source(task, evaluation.env_source)
+        oracle = model.cls.oracle_keys(model.config)
+        if oracle and getattr(augmenter, "trains_policy", True):  # model.oracle_inputs: a sim's true scene
+            from dabi_exp.evaluation.placements import check_oracle_supply
+
+            check_oracle_supply(oracle, task.placement(evaluation.env_source, int(cfg.eval.base_seed), 1.0),
+                                task.name)
     return RunPlan(augmenter, task, training, evaluation)
 
 
