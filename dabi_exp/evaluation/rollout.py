@@ -108,11 +108,16 @@ class TrialRun:
     policy's chunk -> ``advance(chunk, call_seconds)``; ``outcome()`` at the end. :func:`run_trial`
     drives one; lock-step evaluation (``eval.envs``) drives several with one batched policy call.
     ``ensembler`` None queries the chunk's first action only; an executor that does not want a
-    chunk at every step (``wants_chunk()`` False, chunk execution) gets ``advance(None, None)``."""
+    chunk at every step (``wants_chunk()`` False, chunk execution) gets ``advance(None, None)``.
+    ``oracle_inputs`` (``model.oracle_inputs``): after the reset, ``oracle`` holds the trial's
+    true values of those keys, read from its scene (None without them)."""
 
     def __init__(self, env, ensembler, object_name: str, seed: int, max_steps: int,
-                 stall_steps: int | None = None, frame_sink=None, stage_order=STAGES) -> None:
+                 stall_steps: int | None = None, frame_sink=None, stage_order=STAGES,
+                 oracle_inputs=()) -> None:
         self.env, self.ensembler, self.object_name, self.seed = env, ensembler, object_name, int(seed)
+        self.oracle_inputs = tuple(oracle_inputs or ())
+        self.oracle: np.ndarray | None = None
         self.stage_order = tuple(stage_order)  # the task's stages; the trial ends at the last
         self.max_steps, self.stall_steps, self.frame_sink = int(max_steps), stall_steps, frame_sink
         self.done = False
