@@ -346,3 +346,19 @@ def test_a_recorded_demo_holds_what_the_evaluator_supplies_for_its_seed(tmp_path
             assert {k: env.placement_record()[k] for k in KEYS} == {k: trial.placement[k] for k in KEYS}
     finally:
         env.close()
+
+
+def test_the_oracle_model_config_is_bi_act_seeing_plus_the_placement():
+    from hydra import compose, initialize_config_dir
+
+    from dabi_exp.util.config_dir import CONF_DIR
+
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
+        oracle = compose("config", overrides=["model=bi_act_seeing_oracle"]).model
+        seeing = compose("config", overrides=["model=bi_act_seeing"]).model
+    oracle, seeing = (OmegaConf.to_container(m, resolve=True) for m in (oracle, seeing))
+    assert oracle.pop("oracle_inputs") == KEYS and oracle.pop("name") == "bi_act_seeing_oracle"
+    seeing.pop("name")
+    assert oracle == seeing
+    oracle.pop("_target_")
+    assert BiActConfig.from_cfg({**oracle, "oracle_inputs": KEYS}).oracle_inputs == KEYS
