@@ -97,6 +97,12 @@ def parse_run(cfg: DictConfig) -> RunPlan:
     evaluation = EvaluationPlan.from_cfg(cfg, task=task, protocol=protocol)  # ValueError naming eval.env_source
     if cfg.eval.enabled and task.env is not None:
         check_env_source(task, evaluation.env_source)
+        oracle = model.cls.oracle_keys(model.config)
+        if oracle and getattr(augmenter, "trains_policy", True):  # model.oracle_inputs: a sim's true scene
+            from dabi_exp.evaluation.placements import check_oracle_supply
+
+            check_oracle_supply(oracle, task.placement(evaluation.env_source, int(cfg.eval.base_seed), 1.0),
+                                task.name)
     return RunPlan(augmenter, task, training, evaluation)
 
 
@@ -139,7 +145,8 @@ def route_lightning_logs_through_hydra() -> None:
 
 def build_datamodule(cfg: DictConfig, plan: RunPlan, episodes):
     """The job's data module, as every job builds it: the ``data.*`` keys, the training seed (the
-    data order) and the labels its policy trains on (``label_keys``), from the plan's augmenter."""
+    data order), the labels its policy trains on (``label_keys``) and the inputs it is given
+    (``oracle_keys``), from the plan's augmenter."""
     from dabi_exp.data import DabiDataModule
 
     return DabiDataModule(episodes, plan.augmenter, chunk_size=cfg.data.chunk_size,
@@ -148,6 +155,7 @@ def build_datamodule(cfg: DictConfig, plan: RunPlan, episodes):
                           sampling=str(cfg.data.get("sampling", "frames")),
                           split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed),
                           label_keys=plan.model.cls.label_keys(plan.model.config),
+                          oracle_keys=plan.model.cls.oracle_keys(plan.model.config),
                           # a user's policy without an action grid: the next chunk_size frames
                           action_stride=int(getattr(plan.model.config, "action_stride", 1)))
 
