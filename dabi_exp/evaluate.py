@@ -24,6 +24,15 @@ def run_dir_of(checkpoint: Path) -> Path | None:
     return run if checkpoint.parent.name == "checkpoints" else None
 
 
+def training_seed(trained: DictConfig | None, given) -> int:
+    """The training seed the results name: the run's own (its ``config_resolved.yaml``), as its
+    method is, since the training seed is the unit of replication and an evaluation draws nothing
+    from it; ``seed=`` only for a checkpoint without a run config."""
+    if trained is not None and trained.get("seed") is not None:
+        return int(trained.seed)
+    return int(given)
+
+
 def evaluate(cfg: DictConfig) -> dict:
     from dabi_exp.util.config_values import check_seed, check_threads
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
@@ -60,7 +69,7 @@ def evaluate(cfg: DictConfig) -> dict:
         # the demos the policy trained on: its run's source, recorded (or found) in the cache
         trained_source = trained.source if trained is not None else cfg.source
         eval_cfg = with_demo_recordings(eval_cfg, prepare_recordings(trained_source, cfg.cache_dir, task=task))
-    results = evaluate_checkpoint(checkpoint, source_cfg, eval_cfg, out_dir, method=method, seed=int(cfg.seed),
+    results = evaluate_checkpoint(checkpoint, source_cfg, eval_cfg, out_dir, method=method, seed=training_seed(trained, cfg.seed),
                                   task=task)
     # the table of this evaluation: its run dir when results sit in <run>/eval/, else the file itself
     print(run_table(out_dir.parent if out_dir.name == "eval" else out_dir / "results.json", write_files=False))
