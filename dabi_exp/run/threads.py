@@ -14,10 +14,17 @@ import os
 
 
 def machine_cores() -> int:
-    """Cores this process may run on (its CPU affinity, e.g. under taskset or a cgroup)."""
+    """Cores this process may run on: its CPU affinity (e.g. under taskset or a cgroup), and inside
+    a Slurm job no more than the CPUs it was given (``SLURM_CPUS_PER_TASK``: a cluster without
+    CPU binding, ``TaskPlugin=task/none``, leaves the affinity at the whole node)."""
     if hasattr(os, "sched_getaffinity"):
-        return max(1, len(os.sched_getaffinity(0)))
-    return os.cpu_count() or 1
+        cores = max(1, len(os.sched_getaffinity(0)))
+    else:
+        cores = os.cpu_count() or 1
+    slurm_cpus = os.environ.get("SLURM_CPUS_PER_TASK", "")
+    if slurm_cpus.isdigit() and int(slurm_cpus) > 0:
+        cores = min(cores, int(slurm_cpus))
+    return cores
 
 
 def job_threads(requested, parallel_jobs: int | None, cores: int | None = None) -> int:
