@@ -46,8 +46,10 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(bool(_WHY_SKIP), reason=_WHY_
 # one job at a time, one CPU and one thread each: results do not depend on what else runs
 LAUNCHER = ["hydra/launcher=slurm_cpu", "threads=1", "hydra.launcher.cpus_per_task=1",
             "hydra.launcher.mem_gb=1", "hydra.launcher.array_parallelism=1"]
-# a training of about a minute or two, so that a requeue or a time limit lands inside it
-LONG = ["augment=dabi", "seed=0", "trainer.max_steps=1500", "eval.objects=[foam_ball]"]
+# a training of a few minutes on an idle core, so that a requeue or a time limit lands inside it
+# (DABI_SLURM_TEST_STEPS: fewer on a loaded machine, where every step takes longer)
+STEPS = int(os.environ.get("DABI_SLURM_TEST_STEPS", "3000"))
+LONG = ["augment=dabi", "seed=0", f"trainer.max_steps={STEPS}", "eval.objects=[foam_ball]"]
 SUBMITTED = re.compile(r"Submitted (\d+) Slurm job\(s\): (.+)")
 
 
@@ -181,20 +183,49 @@ def test_a_requeued_job_resumes_from_its_checkpoint_and_ends_bit_exact(tmp_path,
     assert (sweep / "table2.csv").is_file()
 
 
+def job_field(job_id: str, name: str) -> str:
+    out = subprocess.run(["scontrol", "show", "job", "-o", job_id], check=False, capture_output=True,
+                         text=True)
+    m = re.search(rf"(?:^|\s){name}=(\S+)", out.stdout)
+    return m.group(1) if m else ""
+
+
+def minutes(slurm_time: str) -> int:
+    """Whole minutes, rounded up, of a Slurm duration ``[D-]HH:MM:SS``."""
+    days, _, hms = slurm_time.rpartition("-")
+    h, m, sec = (int(x) for x in hms.split(":"))
+    return int(days or 0) * 1440 + h * 60 + m + (sec > 0)
+
+
 def test_a_job_past_its_time_limit_is_requeued_and_ends_bit_exact(tmp_path, env, reference):
-    # a 2-minute limit, signalled 60 s before it (Slurm may signal up to a minute early): the
-    # signal lands within the job's first two minutes, inside a training of several
+    # Slurm signals a job signal_delay_s before its time limit. Where that lands depends on how
+    # fast the job starts, so the test moves the limit itself (as an admin can): once training is
+    # under way, the limit becomes 1-2 minutes away, and with signal_delay_s=60 the signal comes
+    # within a minute, inside the training. The requeued job gets its long limit back.
     sweep = tmp_path / "sweep"
     log = tmp_path / "sweep.log"
-    proc = start(sweep_cmd(sweep, *LONG, "hydra.launcher.signal_delay_s=60", timeout_min=2), env, log)
-    text = finish(proc, log, timeout=1500)
-    assert "Traceback" not in text, text[-4000:]
-    job_id = submitted(text)[0]
-    out = job_log(sweep, job_id)
-    assert "this job is timed-out" in out and "Exiting gracefully after preemption/timeout" in out, out[-3000:]
-    train_log = (tmp_path / "sweep" / "dabi_s0_0" / "train.log").read_text()
-    assert "Resume: epoch" in train_log, train_log[-3000:]
+    proc = start(sweep_cmd(sweep, *LONG, "hydra.launcher.signal_delay_s=60", timeout_min=30), env, log)
+    job_id = wait_for(lambda: submitted(log.read_text()), timeout=120)[0]
     run = sweep / "dabi_s0_0"
+    wait_for(lambda: metrics_rows(run) >= 2)
+    limit = minutes(job_field(job_id, "RunTime")) + 1
+    subprocess.run(["scontrol", "update", f"jobid={job_id}", f"TimeLimit={limit}"], check=True, timeout=60)
+
+    def requeued():
+        """the time-limit signal, the checkpoint and the requeue"""
+        return job_field(job_id, "Restarts") not in ("", "0")
+
+    wait_for(requeued, timeout=600)
+    stopped_at = metrics_rows(run)
+    subprocess.run(["scontrol", "update", f"jobid={job_id}", "TimeLimit=30"], check=True, timeout=60)
+    text = finish(proc, log)
+    assert "Traceback" not in text, text[-4000:]
+    out = job_log(sweep, job_id)
+    assert "Caught signal SIGUSR2" in out and "Exiting gracefully after preemption/timeout" in out, out[-3000:]
+    assert 0 < stopped_at < metrics_rows(reference), "the signal did not land inside the training"
+    train_log = (run / "train.log").read_text()
+    assert "Resume: epoch" in train_log, train_log[-3000:]
+    assert job_state(job_id) == "COMPLETED"
     assert (run / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
     assert results_of(run) == results_of(reference)
 

@@ -120,6 +120,15 @@ def test_a_job_knows_it_was_requeued_by_its_restart_count(monkeypatch, restarts,
     assert slurm_job.requeued_by_slurm() is requeued
 
 
+def test_an_array_task_is_named_as_squeue_names_it(monkeypatch):
+    monkeypatch.setenv("SLURM_JOB_ID", "17")
+    monkeypatch.setenv("SLURM_ARRAY_JOB_ID", "12")
+    monkeypatch.setenv("SLURM_ARRAY_TASK_ID", "3")
+    assert slurm_job.shown_job_id() == "12_3" and slurm_job.slurm_job_id() == "17"
+    monkeypatch.delenv("SLURM_ARRAY_TASK_ID")
+    assert slurm_job.shown_job_id() == "17"
+
+
 def test_outside_slurm_nothing_was_requeued(monkeypatch):
     monkeypatch.delenv("SLURM_JOB_ID", raising=False)
     assert slurm_job.slurm_job_id() is None and slurm_job.requeued_by_slurm() is False

@@ -110,11 +110,11 @@ def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | N
             # instead of taking this run's exit as the job's end (a SystemExit, not an Exception:
             # neither Hydra's run_job nor submitit records it as a result)
             log.warning("Slurm job %s was requeued; the requeued job resumes from the checkpoint",
-                        slurm_job.slurm_job_id())
+                        slurm_job.shown_job_id())
             raise SystemExit(REQUEUE_EXIT)
         if slurm_job.slurm_job_id() is not None:
             # a SIGTERM that Slurm follows with no requeue: scancel, or a preemption that cancels
-            detail = (f"Slurm job {slurm_job.slurm_job_id()} was stopped and not requeued (scancel, or a "
+            detail = (f"Slurm job {slurm_job.shown_job_id()} was stopped and not requeued (scancel, or a "
                       f"preemption that cancels); {detail}")
             err_file.write_text(detail + "\n", encoding="utf-8")  # the table names it
         raise JobPreempted(detail + where)

@@ -22,6 +22,13 @@ def slurm_job_id() -> str | None:
     return os.environ.get("SLURM_JOB_ID") or None
 
 
+def shown_job_id() -> str | None:
+    """The id ``squeue`` and the sweep's driver show for this job: ``ARRAY_TASK`` for an array
+    task (``12_3``; ``SLURM_JOB_ID`` is then another number), else the job id."""
+    array, task = os.environ.get("SLURM_ARRAY_JOB_ID"), os.environ.get("SLURM_ARRAY_TASK_ID")
+    return f"{array}_{task}" if array and task else slurm_job_id()
+
+
 def job_field(job_id: str, name: str) -> str | None:
     """One ``Name=value`` field of ``scontrol show job -o JOB_ID``, or None when it can't be read."""
     try:
