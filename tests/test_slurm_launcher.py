@@ -36,7 +36,7 @@ class FakeJob:
         return [value]
 
 
-def test_a_job_that_goes_back_to_pending_is_waited_for(tmp_path, monkeypatch):
+def test_a_job_that_goes_back_to_pending_is_waited_for(tmp_path, monkeypatch, caplog):
     done, requeued = FakeJob(tmp_path, "7_0"), FakeJob(tmp_path, "7_1")
     done.finish("ok0")
     # 7_1 looks ended once (the instant of its requeue), then pending, running, and then finishes
@@ -51,7 +51,11 @@ def test_a_job_that_goes_back_to_pending_is_waited_for(tmp_path, monkeypatch):
 
     monkeypatch.setattr(slurm_launcher, "slurm_states", states)
     monkeypatch.setattr(slurm_launcher.time, "sleep", lambda s: None)
-    assert slurm_launcher.wait_for_jobs([done, requeued], poll_s=0, grace_s=0) == ["ok0", "ok1"]
+    with caplog.at_level("INFO", logger=slurm_launcher.__name__):
+        assert slurm_launcher.wait_for_jobs([done, requeued], poll_s=0, grace_s=0) == ["ok0", "ok1"]
+    said = [r.getMessage() for r in caplog.records]
+    assert "Slurm job 7_1 was requeued (COMPLETING -> PENDING); waiting for it to run again" in said
+    assert "Slurm job 7_1 has ended (2 of 2)" in said
 
 
 def test_a_cancelled_job_and_a_failed_one_end_without_a_result(tmp_path, monkeypatch):

@@ -174,6 +174,7 @@ def wait_for_jobs(jobs: Sequence[Any], poll_s: float = POLL_S,
     ended_at: dict[str, float] = {}
     last_poll = 0.0
     last_stuck_log = time.monotonic() - STUCK_LOG_S / 2  # the first word after 5 minutes
+    seen: dict[str, str] = {}  # each job's last state, to say when one is requeued
     while len(results) < len(jobs):
         now = time.monotonic()
         poll = now - last_poll >= poll_s
@@ -191,6 +192,7 @@ def wait_for_jobs(jobs: Sequence[Any], poll_s: float = POLL_S,
             if job.paths.result_pickle.exists():
                 try:
                     results[job.job_id] = job.results()[0]
+                    log.info("Slurm job %s has ended (%d of %d)", job.job_id, len(results), len(jobs))
                 except (submitit.core.utils.UncompletedJobError, submitit.core.utils.FailedJobError) as e:
                     log.error("Slurm job %s: %s", job.job_id, e)
                     job._final_state = "FAILED"
@@ -206,8 +208,14 @@ def wait_for_jobs(jobs: Sequence[Any], poll_s: float = POLL_S,
                 if now - first >= grace_s:
                     job._final_state = state
                     results[job.job_id] = None
+                    log.warning("Slurm job %s ended as %s without a result (%d of %d)", job.job_id, state,
+                                len(results), len(jobs))
             else:
                 ended_at.pop(job.job_id, None)  # requeued: it runs again
+                if state == "PENDING" and seen.get(job.job_id) not in (None, "PENDING"):
+                    log.warning("Slurm job %s was requeued (%s -> PENDING); waiting for it to run again",
+                                job.job_id, seen[job.job_id])
+            seen[job.job_id] = state
         stuck = {i: s.split(None, 1)[1] for i, s in states.items() if i not in results
                  and s.startswith("PENDING ") and s.split(None, 1)[1] not in ORDINARY_WAITS}
         if stuck and now - last_stuck_log >= STUCK_LOG_S:
