@@ -49,8 +49,10 @@ write_config() {
     # - proctrack/linuxproc, task/none: no cgroup setup needed (a container or a bare VM works).
     # - cred_expire=10: a requeued job waits cred_expire + 1 s (BeginTime) before it may start
     #   again; Slurm's 120 s default would add two idle minutes to every requeue.
-    # - KillWait=60: seconds between a job's SIGTERM (scancel, scontrol requeue) and SIGKILL, the
-    #   time a job has to write its checkpoint.
+    # - KillWait=120: seconds between a job's SIGTERM (scancel, scontrol requeue) and SIGKILL, the
+    #   time a job has to write its checkpoint and exit. 60 (a common cluster value) was not enough
+    #   on a loaded 2-core machine: a cancelled job checkpointed, then was killed before it had
+    #   recorded its end (its driver-side process was starved for 50 s).
     # - MinJobAge=3600: a finished job stays visible to `scontrol show job` for an hour; without
     #   accounting (no slurmdbd) that is where its final state is read from.
     # - JobRequeue=1: batch jobs are requeueable by default, as on most clusters.
@@ -82,7 +84,7 @@ JobCompType=jobcomp/none
 MpiDefault=none
 ReturnToService=2
 JobRequeue=1
-KillWait=60
+KillWait=120
 MinJobAge=3600
 InactiveLimit=0
 SlurmctldTimeout=30

@@ -200,22 +200,24 @@ def minutes(slurm_time: str) -> int:
 def test_a_job_past_its_time_limit_is_requeued_and_ends_bit_exact(tmp_path, env, reference):
     # Slurm signals a job signal_delay_s before its time limit. Where that lands depends on how
     # fast the job starts, so the test moves the limit itself (as an admin can): once training is
-    # under way, the limit becomes 1-2 minutes away, and with signal_delay_s=60 the signal comes
-    # within a minute, inside the training. The requeued job gets its long limit back.
+    # under way, the limit becomes 2-3 minutes away, and with signal_delay_s=150 the signal comes
+    # within about a minute, inside the training, leaving the job over two minutes to checkpoint
+    # and requeue itself (on a loaded machine that took two). Once signalled, the job gets its
+    # long limit back, so that neither this run nor the requeued one is cut.
     sweep = tmp_path / "sweep"
     log = tmp_path / "sweep.log"
-    proc = start(sweep_cmd(sweep, *LONG, "hydra.launcher.signal_delay_s=60", timeout_min=30), env, log)
+    proc = start(sweep_cmd(sweep, *LONG, "hydra.launcher.signal_delay_s=150", timeout_min=30), env, log)
     job_id = wait_for(lambda: submitted(log.read_text()), timeout=120)[0]
     run = sweep / "dabi_s0_0"
     wait_for(lambda: metrics_rows(run) >= 2)
-    limit = minutes(job_field(job_id, "RunTime")) + 1
+    limit = minutes(job_field(job_id, "RunTime")) + 2
     subprocess.run(["scontrol", "update", f"jobid={job_id}", f"TimeLimit={limit}"], check=True, timeout=60)
 
-    def requeued():
-        """the time-limit signal, the checkpoint and the requeue"""
-        return job_field(job_id, "Restarts") not in ("", "0")
+    def signalled():
+        """the time-limit signal (SIGUSR2) in the job's log"""
+        return "preempted by SIGUSR2" in (run / "train.log").read_text()
 
-    wait_for(requeued, timeout=600)
+    wait_for(signalled, timeout=300)
     stopped_at = metrics_rows(run)
     subprocess.run(["scontrol", "update", f"jobid={job_id}", "TimeLimit=30"], check=True, timeout=60)
     text = finish(proc, log)
