@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-APPS = {"train", "evaluate", "record", "table", "view", "probe", "convert"}
+APPS = {"train", "evaluate", "record", "table", "view", "probe", "convert", "serve"}
 
 
 def test_only_the_apps_sit_at_the_package_root():
