@@ -43,3 +43,21 @@ device: cpu
 # matmuls round differently (~1e-6), so a neural policy's trajectories can differ slightly from
 # envs=1: a speed option, off by default. Memory: one PyBullet world per env.
 envs: 1
+# Hardware-in-the-loop (docs/real_robot.md): the policy in a server process (dabi_exp.serve) and the
+# task's sim as the robot behind the client, over the socket; the same trials and results.json, bit
+# for bit those of envs=1 in-process on CPU. One trial at a time whatever eval.envs says.
+via_server: false
+# The server's endpoint (tcp://HOST:PORT) when one is already running; null = start one for this
+# evaluation, with its settings, and stop it at the end.
+server: null
+hil:
+  # Wall seconds the sim-as-robot waits for each answer: its clock stops meanwhile (a real rig
+  # waits one period), so a slow machine changes no trial.
+  answer_timeout_s: 30.0
+  # Unanswered periods in a row before the robot holds, and before the trial is aborted (the
+  # evaluation then stops; the finished trials are journaled and a rerun resumes).
+  watchdog_periods: 2
+  abort_periods: 4
+  # The robot's command limits (dabi_exp.deploy.limits: angle_lower, angle_upper, max_angle_step,
+  # max_velocity, max_torque); null = none beyond the rollout's own joint-limit check.
+  limits: null

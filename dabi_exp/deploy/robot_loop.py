@@ -112,8 +112,8 @@ class RobotLoop:
 
     def _hold(self, state: np.ndarray, reason: str, kind: str = "hold", call_s: float = 0.0) -> Decision:
         if not self.holding:
-            self.log.hold_started.append(self.log.periods)
-            log.warning("robot holds at period %d: %s", self.log.periods, reason)
+            self.log.hold_started.append(self.log.periods - 1)  # this period's index (tick counted it)
+            log.warning("robot holds at period %d: %s", self.log.periods - 1, reason)
         self.holding = True
         self.log.hold_periods += 1
         return Decision(kind, hold_command(self.last, state, self.n_joints), reason, call_s)

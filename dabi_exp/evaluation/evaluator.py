@@ -68,6 +68,10 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
 
     task = task or default_task()
     check_eval_cfg(eval_cfg, task)
+    if eval_cfg.get("via_server"):  # the policy in a server process, the sim as the robot (hil.py)
+        from dabi_exp.evaluation.hil import evaluate_via_server
+
+        return evaluate_via_server(checkpoint, source_cfg, eval_cfg, out_dir, method, seed, task=task)
     if Path(checkpoint).is_file():
         corrupt = verify_checksum(checkpoint)
         if corrupt:
@@ -85,11 +89,12 @@ def eval_envs(eval_cfg: DictConfig) -> int:
 
 def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_dir: str | Path,
                     method: str, seed: int, checkpoint: str = "the policy", task: Task | None = None,
-                    weights_id: str | None = None) -> dict:
+                    weights_id: str | None = None, trial_runner=None) -> dict:
     """:func:`evaluate_checkpoint` for a loaded policy (``policy(images, state)`` and, for
     ``eval.envs`` > 1, ``policy.predict_batch(images, states)``). ``weights_id`` (the checkpoint's
     SHA-256) names the weights: with it, each finished trial is journaled as it ends and a rerun
-    rolls out only the trials the journal lacks; without it every trial runs."""
+    rolls out only the trials the journal lacks; without it every trial runs. ``trial_runner``
+    (default :func:`run_trial`, same arguments) runs one trial: ``eval.via_server`` passes its own."""
     from dabi_exp.run import preemption
     from dabi_exp.evaluation.lockstep import run_lockstep
     from dabi_exp.policy.inference import TemporalEnsembler
@@ -176,8 +181,8 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
                 preemption.check(f"{len(entries)} of {len(specs)} trials are journaled in {out_dir / 'trials'}")
                 spec = specs[index]
                 video = video_of(spec["object"], spec["trial"])
-                outcome = run_trial(env, policy, make_ensembler(), spec["object"], spec["seed"],
-                                    max_steps, stall_steps, frame_sink=video, stage_order=task.stages)
+                outcome = (trial_runner or run_trial)(env, policy, make_ensembler(), spec["object"], spec["seed"],
+                                                      max_steps, stall_steps, frame_sink=video, stage_order=task.stages)
                 if video is not None:
                     video.close()
                 record_done(index, outcome)
