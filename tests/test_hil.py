@@ -46,6 +46,21 @@ def checkpoint(tmp_path_factory, cfg):
 def applied(monkeypatch):
     """Every command the sim applied, per evaluation (the env records its own step() calls)."""
     log: list[np.ndarray] = []
+    _record_steps(monkeypatch, log)
+    return log
+
+
+@pytest.fixture(scope="module")
+def local(checkpoint, cfg, tmp_path_factory):
+    """The in-process evaluation (envs=1) and every command its sim applied: what HIL must equal."""
+    steps: list[np.ndarray] = []
+    with pytest.MonkeyPatch.context() as mp:
+        _record_steps(mp, steps)
+        results = _evaluate(checkpoint, cfg, tmp_path_factory.mktemp("local"))
+    return results, steps
+
+
+def _record_steps(mp, log):
     make = evaluator.make_eval_env
 
     def recording_env(task, source_cfg, eval_cfg):
@@ -59,8 +74,7 @@ def applied(monkeypatch):
         env.step = logged
         return env
 
-    monkeypatch.setattr(evaluator, "make_eval_env", recording_env)
-    return log
+    mp.setattr(evaluator, "make_eval_env", recording_env)
 
 
 def _evaluate(checkpoint, cfg, out, **eval_over):
@@ -75,10 +89,8 @@ def _comparable(results):
     return without_wall_clock({k: v for k, v in results.items() if k != "via_server"})
 
 
-def test_hil_applies_the_in_process_commands_bit_for_bit(checkpoint, cfg, tmp_path, applied):
-    local = _evaluate(checkpoint, cfg, tmp_path / "local")
-    local_steps = list(applied)
-    applied.clear()
+def test_hil_applies_the_in_process_commands_bit_for_bit(checkpoint, cfg, tmp_path, applied, local):
+    local, local_steps = local
     hil = _evaluate(checkpoint, cfg, tmp_path / "hil", via_server=True)
     assert len(local_steps) == len(applied) > 10  # the trials really ran
     np.testing.assert_array_equal(np.stack(local_steps), np.stack(applied))
@@ -90,12 +102,36 @@ def test_hil_applies_the_in_process_commands_bit_for_bit(checkpoint, cfg, tmp_pa
     assert (tmp_path / "hil" / "server.log").read_text().count("serving tcp://127.0.0.1:") == 1
 
 
-def test_a_server_killed_mid_trial_aborts_it_and_a_rerun_resumes(checkpoint, cfg, tmp_path, monkeypatch,
-                                                                  applied):
+def test_a_client_that_reconnects_mid_trial_continues_it_bit_for_bit(checkpoint, cfg, tmp_path, monkeypatch,
+                                                                     applied, local):
     from dabi_exp.deploy import robot_loop
 
-    want = _evaluate(checkpoint, cfg, tmp_path / "local")
-    ticks_per_trial = len(applied) // 2
+    want, want_steps = local
+    ticks_per_trial = len(want_steps) // 2
+    tick = robot_loop.RobotLoop.tick
+    count = {"n": 0, "reconnects": 0}
+
+    def tick_after_reconnect(self, *a, **k):  # a new connection in the middle of each trial
+        count["n"] += 1
+        if count["n"] % ticks_per_trial == ticks_per_trial // 2:
+            self.client.reconnect()
+            count["reconnects"] += 1
+        return tick(self, *a, **k)
+
+    monkeypatch.setattr(robot_loop.RobotLoop, "tick", tick_after_reconnect)
+    hil = _evaluate(checkpoint, cfg, tmp_path / "hil", via_server=True)
+    assert count["reconnects"] == 2
+    np.testing.assert_array_equal(np.stack(want_steps), np.stack(applied))
+    assert _comparable(hil) == _comparable(want)
+    assert hil["via_server"]["server"]["calls"] == len(want_steps)  # no period lost or served twice
+
+
+def test_a_server_killed_mid_trial_aborts_it_and_a_rerun_resumes(checkpoint, cfg, tmp_path, monkeypatch,
+                                                                  local):
+    from dabi_exp.deploy import robot_loop
+
+    want, want_steps = local
+    ticks_per_trial = len(want_steps) // 2
     server = ServerProcess(checkpoint, tmp_path / "s1.log", ["threads=1"])
     endpoint = server.start()
     tick = robot_loop.RobotLoop.tick
@@ -121,6 +157,9 @@ def test_a_server_killed_mid_trial_aborts_it_and_a_rerun_resumes(checkpoint, cfg
     loop = aborted["loop"]
     assert loop["hold_started"][0] - loop["last_answer_period"] <= 2
     assert not (tmp_path / "hil" / "results.json").exists()
+    # the finished first trial is journaled as the uninterrupted evaluation has it
+    kept = json.loads((trials / "00000_foam_ball_t0.json").read_text())["record"]
+    assert without_wall_clock(kept) == without_wall_clock(want["objects"][0]["trials"][0])
 
     monkeypatch.setattr(robot_loop.RobotLoop, "tick", tick)
     with ServerProcess(checkpoint, tmp_path / "s2.log", ["threads=1"]) as second:
@@ -128,6 +167,9 @@ def test_a_server_killed_mid_trial_aborts_it_and_a_rerun_resumes(checkpoint, cfg
         resumed = _evaluate(checkpoint, cfg, tmp_path / "hil", **over)
     assert resumed["via_server"]["server"]["calls"] == ticks_per_trial  # only the aborted trial ran again
     assert _comparable(resumed) == _comparable(want)
+    # results.json says a trial was aborted before the rerun (its outcome was never counted)
+    assert [(a["object"], a["reason"][:7]) for a in resumed["via_server"]["aborted_trials"]] == \
+        [("bottle_cap", "aborted")]
 
 
 def test_a_server_with_other_execution_settings_is_refused(checkpoint, cfg, tmp_path):

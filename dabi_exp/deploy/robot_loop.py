@@ -12,8 +12,8 @@ applies for this period.
 - **Abort:** after ``abort_periods`` periods in a row with no answer at all the trial is aborted
   (the robot stays held); the caller ends the trial and marks it so.
 
-The loop never sleeps: a real rig calls :meth:`tick` from its camera-rate timer (the ROS 2 node,
-:mod:`.ros2_bridge`), the sim-as-robot calls it once per sim step, on the sim's clock.
+The loop never sleeps: a real rig calls :meth:`tick` from its camera-rate timer (a ROS 2 node's
+timer callback, docs/real_robot.md), the sim-as-robot calls it once per sim step, on the sim's clock.
 """
 
 from __future__ import annotations

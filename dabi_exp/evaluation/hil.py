@@ -165,13 +165,23 @@ def evaluate_via_server(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
                                  "command to resume")
             return outcome
 
+        # trials aborted by a lost server before this run: reported beside the results (each one was
+        # rolled out again in full, its aborted outcome never counted)
+        aborted_before = []
+        for path in sorted(trials_dir.glob("aborted_*.json")):
+            try:
+                a = json.loads(path.read_text(encoding="utf-8"))
+                aborted_before.append({"object": a["object"], "seed": a["seed"], "reason": a["outcome"]["reason"]})
+            except (OSError, ValueError, KeyError, TypeError) as e:
+                log.warning("%s: unreadable abort record (%s)", path, e)
         results = evaluate_policy(remote, source_cfg, rollout_cfg, out_dir, method, seed, checkpoint=str(checkpoint),
                                   task=task, weights_id=sha256_of(checkpoint), trial_runner=runner)
         try:
             stats = {k: v for k, v in client.stats(timeout_s=10.0).items() if k not in ("ok", "type", "id")}
         except Exception as e:  # noqa: BLE001 - the counters are a report, the results are written
             stats = {"error": str(e)}
-        results["via_server"] = {"execution": served, "server": stats, "answer_timeout_s": settings.answer_timeout_s}
+        results["via_server"] = {"execution": served, "server": stats, "answer_timeout_s": settings.answer_timeout_s,
+                                 "aborted_trials": aborted_before}
         write_results(results, out_dir / "results.json")
         return results
     finally:
