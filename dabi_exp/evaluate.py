@@ -25,10 +25,10 @@ def run_dir_of(checkpoint: Path) -> Path | None:
 
 
 def evaluate(cfg: DictConfig) -> dict:
-    from dabi_exp.util.config_values import check_seed, check_threads
     from dabi_exp.evaluation.evaluator import evaluate_checkpoint
     from dabi_exp.report import run_table
     from dabi_exp.tasks.seam import Task, check_env_source, env_source_cfg
+    from dabi_exp.util.config_values import check_seed, check_threads
 
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
@@ -44,9 +44,11 @@ def evaluate(cfg: DictConfig) -> dict:
         if cfg.use_run_source:
             source_cfg = trained.source
     task = Task.from_cfg(task_cfg)
+    out_dir = Path(str(cfg.out_dir)) if cfg.out_dir else (run / "eval" if run else checkpoint.parent / "eval")
+    if cfg.eval.get("real"):  # eval=real: the operator scores real trials (no rollouts, unless eval.robot=sim)
+        return score_real(cfg, checkpoint, source_cfg, task, out_dir, method)
     source_cfg = env_source_cfg(source_cfg, cfg.eval)
     check_env_source(task, source_cfg)  # e.g. a source=real run: eval.env_source=sim
-    out_dir = Path(str(cfg.out_dir)) if cfg.out_dir else (run / "eval" if run else checkpoint.parent / "eval")
     import torch
 
     from dabi_exp.run.threads import job_threads, launcher_jobs
@@ -55,6 +57,26 @@ def evaluate(cfg: DictConfig) -> dict:
     results = evaluate_checkpoint(checkpoint, source_cfg, cfg.eval, out_dir, method=method, seed=int(cfg.seed),
                                   task=task)
     # the table of this evaluation: its run dir when results sit in <run>/eval/, else the file itself
+    print(run_table(out_dir.parent if out_dir.name == "eval" else out_dir / "results.json", write_files=False))
+    return results
+
+
+def score_real(cfg: DictConfig, checkpoint: Path, source_cfg, task, out_dir: Path, method: str) -> dict:
+    """``eval=real``: the trial list scored at the terminal or from ``eval.sheet``
+    (:mod:`dabi_exp.evaluation.real_trials`), then this run's table."""
+    from dabi_exp.evaluation.real_trials import score_real_trials
+    from dabi_exp.report import run_table
+    from dabi_exp.tasks.seam import check_env_source, env_source_cfg
+
+    if cfg.eval.get("robot", "external") == "sim" and cfg.eval.get("sheet") is None:
+        import torch
+
+        from dabi_exp.run.threads import job_threads, launcher_jobs
+
+        source_cfg = env_source_cfg(source_cfg, cfg.eval)
+        check_env_source(task, source_cfg)
+        torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
+    results = score_real_trials(checkpoint, source_cfg, cfg.eval, out_dir, method=method, seed=int(cfg.seed), task=task)
     print(run_table(out_dir.parent if out_dir.name == "eval" else out_dir / "results.json", write_files=False))
     return results
 

@@ -51,6 +51,8 @@ via_server: false
 # evaluation, with its settings, and stop it at the end.
 server: null
 hil:
+  # Wall seconds a server started for the evaluation may take to load its policy and print `serving`.
+  start_timeout_s: 300.0
   # Wall seconds the sim-as-robot waits for each answer: its clock stops meanwhile (a real rig
   # waits one period), so a slow machine changes no trial.
   answer_timeout_s: 30.0

@@ -73,6 +73,14 @@ def loop_settings(eval_cfg: DictConfig) -> LoopSettings:
                         abort_periods=None if abort is None else int(abort))
 
 
+def server_start_timeout(eval_cfg: DictConfig) -> float:
+    """``eval.hil.start_timeout_s``: how long a server started here may take to print ``serving``."""
+    value = (eval_cfg.get("hil") or {}).get("start_timeout_s", 300.0)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+        raise ValueError(f"eval.hil.start_timeout_s must be a positive number of seconds, got {value!r}")
+    return float(value)
+
+
 def run_trial_via_server(loop: RobotLoop, env, object_name: str, seed: int, max_steps: int,
                          stall_steps: int | None = None, frame_sink=None, stage_order=STAGES,
                          robot_hz: float | None = None):
@@ -133,7 +141,7 @@ def evaluate_via_server(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
     if endpoint is None:
         server = ServerProcess(checkpoint, out_dir / "server.log",
                                [f"threads={torch.get_num_threads()}", f"eval.device={eval_cfg.get('device', 'cpu')}",
-                                *execution.overrides()])
+                                *execution.overrides()], start_timeout_s=server_start_timeout(eval_cfg))
         endpoint = server.start()
         log.info("eval.via_server: policy server %s (log %s)", endpoint, server.log_path)
     client = PolicyClient(str(endpoint), timeout_s=settings.answer_timeout_s)
