@@ -174,9 +174,11 @@ def test_latency_is_reported_per_call():
     server = make_server()
     reset(server)
     reply = step(server, 0)
-    assert reply["server_ms"] >= 0 and reply["missed_period"] is False
+    # a loaded machine may miss the period: the flag must say so, whichever it was
+    assert reply["server_ms"] >= 0 and reply["missed_period"] is (reply["server_ms"] > 10.0)
     stats = call(server, {"type": "stats"})
-    assert stats["calls"] == 1 and stats["missed_periods"] == 0 and stats["period_ms"] == 10.0
+    assert stats["calls"] == 1 and stats["missed_periods"] == int(reply["missed_period"])
+    assert stats["period_ms"] == 10.0 and stats["p50_ms"] == pytest.approx(reply["server_ms"], abs=1e-3)
 
 
 def test_chunk_execution_asks_the_policy_every_k_periods():

@@ -181,7 +181,8 @@ class PolicyServer:
         if not isinstance(state, dict):
             raise ProtocolError("bad_value", "state", "a map {t, data}")
         t = need_number(state, "t", "state.t")
-        vec = decode_array(need(state, "data", "state.data"), "state.data", "float32", (spec.state_dim,))
+        # a copy: the decoded view is read-only (the message's bytes), and torch warns on those
+        vec = decode_array(need(state, "data", "state.data"), "state.data", "float32", (spec.state_dim,)).copy()
         bad = np.flatnonzero(~np.isfinite(vec))
         if bad.size:
             raise ProtocolError("not_finite", f"state.data[{int(bad[0])}]", f"got {vec[bad[0]]}")
