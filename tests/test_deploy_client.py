@@ -2,6 +2,7 @@
 watchdog (hold within 2 periods of silence), the limits, a reconnect mid-trial, and fuzzed bytes
 that never stop the server."""
 
+import dataclasses
 import threading
 import time
 
@@ -105,13 +106,15 @@ def test_the_watchdog_holds_within_two_periods_of_silence():
     served = ServerThread()
     client = PolicyClient(served.endpoint, timeout_s=PERIOD)
     try:
-        # a real rig waits one period for each answer
-        loop = RobotLoop(client, SPEC, LoopSettings(answer_timeout_s=PERIOD, watchdog_periods=2, abort_periods=6))
+        # the first answer (warm-up) may take long on a loaded machine: wait for it generously,
+        # then wait one period for each answer, as a real rig does
+        loop = RobotLoop(client, SPEC, LoopSettings(answer_timeout_s=5.0, watchdog_periods=2, abort_periods=6))
         loop.start(timeout_s=5.0)
         k = 0
-        while loop.tick(k * PERIOD, state(k), frames(k * PERIOD)).kind != "command":  # first answer (warm-up)
+        while loop.tick(k * PERIOD, state(k), frames(k * PERIOD)).kind != "command":
             k += 1
             assert k < 500
+        loop.settings = dataclasses.replace(loop.settings, answer_timeout_s=PERIOD)
         served.stop()  # the server dies
         t0 = time.monotonic()
         kinds = []

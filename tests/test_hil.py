@@ -85,8 +85,20 @@ def _evaluate(checkpoint, cfg, out, **eval_over):
     return evaluator.evaluate_checkpoint(checkpoint, cfg.source, e, out, method="m", seed=0)
 
 
+# per-trial diagnostics the in-process rollout adds and the served trials do not record (yet): how
+# much the ensembled chunks disagreed and the miss log
+IN_PROCESS_ONLY = ("chunks", "miss_log")
+
+
+def _trial(record):
+    return {k: v for k, v in record.items() if k not in IN_PROCESS_ONLY}
+
+
 def _comparable(results):
-    return without_wall_clock({k: v for k, v in results.items() if k != "via_server"})
+    out = without_wall_clock({k: v for k, v in results.items() if k != "via_server"})
+    for obj in out.get("objects", []):
+        obj["trials"] = [_trial(t) for t in obj["trials"]]
+    return out
 
 
 def test_hil_applies_the_in_process_commands_bit_for_bit(checkpoint, cfg, tmp_path, applied, local):
@@ -159,7 +171,7 @@ def test_a_server_killed_mid_trial_aborts_it_and_a_rerun_resumes(checkpoint, cfg
     assert not (tmp_path / "hil" / "results.json").exists()
     # the finished first trial is journaled as the uninterrupted evaluation has it
     kept = json.loads((trials / "00000_foam_ball_t0.json").read_text())["record"]
-    assert without_wall_clock(kept) == without_wall_clock(want["objects"][0]["trials"][0])
+    assert _trial(without_wall_clock(kept)) == _trial(without_wall_clock(want["objects"][0]["trials"][0]))
 
     monkeypatch.setattr(robot_loop.RobotLoop, "tick", tick)
     with ServerProcess(checkpoint, tmp_path / "s2.log", ["threads=1"]) as second:
