@@ -18,11 +18,12 @@ from pathlib import Path
 
 import pytest
 import torch
+from resume_driver import job_cfg, job_data
 
+from dabi_exp.formats.results import without_wall_clock
 from dabi_exp.policy import checkpoints as ckpt_module
 from dabi_exp.policy import train_policy
 from dabi_exp.policy.protocol import read_training_record
-from resume_driver import job_cfg, job_data
 
 DRIVER = Path(__file__).with_name("resume_driver.py")
 REPO = Path(__file__).resolve().parents[1]
@@ -37,7 +38,8 @@ def outcome(run: Path) -> dict:
     assert sides == ckpts, f"{run}: checkpoints and SHA-256 sidecars differ: {sorted(ckpts ^ sides)}"
     record = None  # the record, its checkpoint paths relative to the run (ref and killed runs differ)
     if (run / "training.json").is_file():
-        record = read_training_record(run)
+        # its cost records (cpu_seconds, wall_seconds) measure the machine, not the training
+        record = without_wall_clock(read_training_record(run))
         for kept in record["checkpoints"].values():
             kept["path"] = str(Path(kept["path"]).relative_to(run))
     return {"metrics": (run / "metrics.csv").read_text(), "step": last["global_step"],

@@ -37,7 +37,7 @@ STAGES: tuple[str, ...] = tuple(_STAGES)
 RESULTS_RELPATH = Path("eval") / "results.json"
 # Fields that measure the machine (wall-clock timings) or name where the run was (paths), not the
 # experiment: two runs of the same command, seed and thread count differ only in these.
-WALL_CLOCK_FIELDS: tuple[str, ...] = ("timing", "wall_seconds", "inference_ms_mean", "checkpoint")
+WALL_CLOCK_FIELDS: tuple[str, ...] = ("timing", "wall_seconds", "cpu_seconds", "inference_ms_mean", "checkpoint")
 
 
 def without_wall_clock(node):
