@@ -14,6 +14,18 @@ def synthetic_root(tmp_path):
     return write_synthetic_dataset(tmp_path / "rec", n_episodes=2, duration=2.0, image_shape=(48, 64))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _one_torch_thread_for_shared_fixtures():
+    # Module- and session-scoped fixtures are set up before the per-test pin below, so without this
+    # they ran with torch's default (the machine's cores) while the test body ran with one thread:
+    # an in-process evaluation made in a module fixture then differed in the last float bit from
+    # the same evaluation in the test (test_hil's served trials).
+    import torch
+
+    torch.set_num_threads(1)
+    yield
+
+
 @pytest.fixture(autouse=True)
 def _one_torch_thread():
     # Test models are tiny: intra-op threads only add synchronisation, and on a shared 2-core box
