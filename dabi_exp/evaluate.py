@@ -60,7 +60,7 @@ def evaluate(cfg: DictConfig) -> dict:
     check_env_source(task, source_cfg)  # e.g. a source=real run: eval.env_source=sim
     import torch
 
-    from dabi_exp.run.threads import job_threads, launcher_jobs
+    from dabi_exp.util.threads import job_threads, launcher_jobs
 
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
     eval_cfg = cfg.eval
@@ -88,7 +88,7 @@ def score_real(cfg: DictConfig, checkpoint: Path, source_cfg, task, out_dir: Pat
     if cfg.eval.get("robot", "external") == "sim" and cfg.eval.get("sheet") is None:
         import torch
 
-        from dabi_exp.run.threads import job_threads, launcher_jobs
+        from dabi_exp.util.threads import job_threads, launcher_jobs
 
         source_cfg = env_source_cfg(source_cfg, cfg.eval)
         check_env_source(task, source_cfg)
@@ -100,7 +100,7 @@ def score_real(cfg: DictConfig, checkpoint: Path, source_cfg, task, out_dir: Pat
 
 @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from dabi_exp.run import preemption
+    from dabi_exp.util import preemption
 
     preemption.install()  # SIGTERM/SIGUSR1/SIGUSR2: stop between trials, exit for requeue
     try:

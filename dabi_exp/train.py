@@ -22,7 +22,7 @@ log = logging.getLogger(__name__)
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from dabi_exp.run import preemption
+    from dabi_exp.util import preemption
 
     hc = HydraConfig.get()
     try:
@@ -30,7 +30,7 @@ def main(cfg: DictConfig) -> None:
             from omegaconf import OmegaConf
 
             from dabi_exp.run.job_process import run_job_process
-            from dabi_exp.run.threads import launcher_jobs
+            from dabi_exp.util.threads import launcher_jobs
 
             run_job_process(cfg, hc.runtime.output_dir, launcher_jobs(),
                             OmegaConf.select(hc, "job_logging.handlers.file.filename"))

@@ -60,7 +60,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from dabi_exp.report.archive import archive_jobs, restore_jobs  # noqa: E402
-from dabi_exp.run import provenance  # noqa: E402
+from dabi_exp.util import provenance  # noqa: E402
 from dabi_exp.run.sweep_lock import acquire  # noqa: E402
 from dabi_exp.util.atomic_io import atomic_write_text  # noqa: E402
 

@@ -28,7 +28,7 @@ def job_data(n_val: int):
 
 def main(run_dir: str, max_steps: str, every: str, n_val: str) -> None:
     torch.set_num_threads(1)  # the thread count is part of "the same command"
-    from dabi_exp.run import preemption
+    from dabi_exp.util import preemption
     from dabi_exp.policy import train_policy
     from dabi_exp.policy.metrics_logger import MetricsCSVLogger
 

@@ -195,7 +195,7 @@ def test_a_full_disk_during_a_results_write_keeps_the_previous_results(tmp_path,
 
 def test_provenance_names_the_code_at_the_start_of_training(monkeypatch):
     from dabi_exp.policy.checkpoints import ProvenanceCallback
-    from dabi_exp.run import provenance as prov
+    from dabi_exp.util import provenance as prov
 
     head = {"now": "0.1.0+git.aaaaaaa"}  # what git describe would say at each moment
     monkeypatch.setattr(prov, "code_version", prov.functools.lru_cache(maxsize=1)(lambda: head["now"]))

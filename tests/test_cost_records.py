@@ -8,7 +8,7 @@ import torch
 
 from dabi_exp.policy import train_policy
 from dabi_exp.policy.synthetic import SyntheticDataModule
-from dabi_exp.run.provenance import provenance
+from dabi_exp.util.provenance import provenance
 from dabi_exp.util.cpu_clock import CostClock, process_tree_cpu_seconds
 
 from test_evaluation_resume import EVAL, _task

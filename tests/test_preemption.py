@@ -10,7 +10,7 @@ import time
 import pytest
 import torch
 
-from dabi_exp.run.preemption import REQUEUE_EXIT
+from dabi_exp.util.preemption import REQUEUE_EXIT
 from dabi_exp.policy import train_policy
 from resume_driver import job_cfg, job_data
 from test_exact_resume import DRIVER, REPO, assert_same, outcome

@@ -13,7 +13,7 @@ from omegaconf import OmegaConf
 from dabi_exp.evaluation import replay
 from dabi_exp.formats.recording import CameraStream, Episode
 from dabi_exp.formats.results import without_wall_clock
-from dabi_exp.run import preemption
+from dabi_exp.util import preemption
 
 from test_evaluation_resume import EVAL, _task
 

@@ -16,7 +16,7 @@ SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "run_study.py"
 @pytest.fixture(autouse=True)
 def committed_checkout(monkeypatch):
     """These tests run in whatever checkout holds them; the study sees a committed one."""
-    from dabi_exp.run import provenance
+    from dabi_exp.util import provenance
 
     monkeypatch.setattr(provenance, "code_version", lambda: "0.1.0+git.abc1234")
 
@@ -152,7 +152,7 @@ def test_a_fresh_clone_restores_the_archived_part_so_the_sweep_skips_it(tmp_path
 
 
 def test_a_checkout_with_uncommitted_changes_is_refused_before_any_job(tmp_path, monkeypatch):
-    from dabi_exp.run import provenance
+    from dabi_exp.util import provenance
 
     rs = load_script()
     calls = []

@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
 
 from dabi_exp.run import slurm_job, slurm_launcher
-from dabi_exp.run.threads import machine_cores
+from dabi_exp.util.threads import machine_cores
 
 
 class FakeJob:

@@ -2,7 +2,7 @@
 
 import pytest
 
-from dabi_exp.run.threads import job_threads, joblib_jobs
+from dabi_exp.util.threads import job_threads, joblib_jobs
 
 
 @pytest.mark.parametrize("jobs,cores,want", [

@@ -39,7 +39,7 @@ def server_from_cfg(cfg: DictConfig, explicit: set[str] = frozenset()) -> Policy
 
     from dabi_exp.policy.checkpoints import verify_checksum
     from dabi_exp.policy.inference import load_policy
-    from dabi_exp.run.threads import job_threads
+    from dabi_exp.util.threads import job_threads
     from dabi_exp.util.config_values import check_threads
 
     check_threads(cfg.get("threads", "auto"))

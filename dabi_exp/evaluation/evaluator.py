@@ -147,9 +147,9 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
     SHA-256) names the weights: with it, each finished trial is journaled as it ends and a rerun
     rolls out only the trials the journal lacks; without it every trial runs. ``trial_runner``
     (default :func:`run_trial`, same arguments) runs one trial: ``eval.via_server`` passes its own."""
-    from dabi_exp.run import preemption
+    from dabi_exp.util import preemption
     from dabi_exp.evaluation.lockstep import run_lockstep
-    from dabi_exp.run.provenance import provenance
+    from dabi_exp.util.provenance import provenance
     from dabi_exp.util.cpu_clock import CostClock
 
     clock = CostClock().start()

@@ -79,8 +79,8 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
     from dabi_exp.evaluation.evaluator import check_eval_cfg, make_eval_env, trial_record
     from dabi_exp.evaluation.placements import eval_objects
     from dabi_exp.evaluation.trial_journal import open_journal
-    from dabi_exp.run import preemption
-    from dabi_exp.run.provenance import provenance
+    from dabi_exp.util import preemption
+    from dabi_exp.util.provenance import provenance
     from dabi_exp.tasks.seam import default_task
 
     task = task or default_task()

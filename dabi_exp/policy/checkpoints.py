@@ -135,14 +135,14 @@ class ProvenanceCallback(pl.Callback):
     """Store what trained the weights (code/torch version, thread count) in every checkpoint."""
 
     def on_fit_start(self, trainer, pl_module) -> None:
-        from dabi_exp.run.provenance import code_version
+        from dabi_exp.util.provenance import code_version
 
         # the code that trains is the code at the start: the version is cached from here, so a
         # commit made while a long run trains does not relabel its checkpoints
         code_version()
 
     def on_save_checkpoint(self, trainer, pl_module, checkpoint: dict[str, Any]) -> None:
-        from dabi_exp.run.provenance import provenance
+        from dabi_exp.util.provenance import provenance
 
         checkpoint["provenance"] = provenance()
 

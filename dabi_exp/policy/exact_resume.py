@@ -245,12 +245,12 @@ class CadenceCheckpoint(pl.Callback):
         self.saved_step: int | None = None
 
     def due(self, trainer) -> bool:
-        from dabi_exp.run import preemption
+        from dabi_exp.util import preemption
 
         return bool(preemption.requested()) or bool(self.every and trainer.global_step % self.every == 0)
 
     def on_train_start(self, trainer, pl_module) -> None:
-        from dabi_exp.run import preemption
+        from dabi_exp.util import preemption
 
         preemption.install()  # over Lightning's SIGTERM handler (restored when fit ends)
 
@@ -270,7 +270,7 @@ class CadenceCheckpoint(pl.Callback):
             self.saved_step = trainer.global_step
 
     def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
-        from dabi_exp.run import preemption
+        from dabi_exp.util import preemption
 
         self.publish_pending(trainer)
         # stop only where last.ckpt holds this very state: published just now, or written by

@@ -239,7 +239,7 @@ def train_policy(plan: TrainingPlan | DictConfig, datamodule, run_dir: Path, res
         trainer.fit(module, train_dataloaders=loader, val_dataloaders=val,
                     ckpt_path=str(resume_from) if resume_from else None, weights_only=True)
     except SIGTERMException:  # Lightning's own SIGTERM path (a signal before our handler took over)
-        from dabi_exp.run.preemption import Preempted
+        from dabi_exp.util.preemption import Preempted
 
         raise Preempted(f"preempted by SIGTERM: the rerun resumes from {last}") from None
     # ModelCheckpoint saves last.ckpt at validation / epoch ends; max_steps can stop between them.

@@ -1,2 +1,3 @@
-"""The run loop: the pipeline of one job (record -> train -> evaluate -> table), its process, state and
-threads, preemption, the sweep lock and the provenance a run records."""
+"""The run loop: the pipeline of one job (record -> train -> evaluate -> table), its process and state,
+the sweep lock and the Slurm launcher. Helpers every layer uses (threads, preemption, provenance) live in
+:mod:`dabi_exp.util`, below."""

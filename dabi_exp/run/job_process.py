@@ -62,7 +62,7 @@ def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | N
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     cmd = [sys.executable, "-m", "dabi_exp.run.job_process", str(cfg_file), str(run_dir),
            str(parallel_jobs or 0), str(log_file or ""), str(err_file)]
-    from dabi_exp.run.preemption import REQUEUE_EXIT, SIGNALS
+    from dabi_exp.util.preemption import REQUEUE_EXIT, SIGNALS
 
     proc = subprocess.Popen(cmd, env=env)
     # A preemption signal to this (launcher) process goes to the job process, which checkpoints and
@@ -142,7 +142,7 @@ def _child(cfg_file: str, run_dir: str, parallel_jobs: str, log_file: str, err_f
     for h in handlers:
         h.setFormatter(fmt)
         root.addHandler(h)
-    from dabi_exp.run import preemption
+    from dabi_exp.util import preemption
     from dabi_exp.run.pipeline import run_pipeline
     from dabi_exp.formats.recording import RecordingError
 

@@ -167,7 +167,7 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
 
     from dabi_exp.policy.training import train_policy
     from dabi_exp.run.run_state import RESUME, SKIP, plan_run
-    from dabi_exp.run.threads import job_threads, launcher_jobs
+    from dabi_exp.util.threads import job_threads, launcher_jobs
 
     run_dir = Path(run_dir)
     route_lightning_logs_through_hydra()

@@ -29,7 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 def resolve_workers(requested, n_objects: int, cores: int | None = None) -> int:
     """``record_workers``: an int >= 1, or ``auto`` (the cores this process may use); never more
     workers than objects."""
-    from dabi_exp.run.threads import machine_cores
+    from dabi_exp.util.threads import machine_cores
 
     if requested in (None, "auto"):
         n = machine_cores() if cores is None else int(cores)
