@@ -42,7 +42,7 @@ def compose(overrides: list[str]):
 
 def shifted_placement(meta: dict, offset_m: float, angle: float):
     """The demo's recorded placement with the object moved ``offset_m`` towards ``angle``."""
-    from dabi_exp.source.sim.placement import Placement
+    from dabi_exp.tasks.put_in_drawer.placement import Placement
 
     x, y = (float(v) for v in meta["object_xy"][:2])
     return Placement((x + offset_m * math.cos(angle), y + offset_m * math.sin(angle)),
@@ -53,7 +53,7 @@ def replay_at(env, episode, placement, max_steps: int, stall_steps: int | None, 
     """One blind replay of ``episode`` with the world built at ``placement``."""
     from dabi_exp.evaluation.replay import ReplayPolicy, _frames
     from dabi_exp.evaluation.rollout import run_trial
-    from dabi_exp.source.sim.rig import home_channels
+    from dabi_exp.tasks.put_in_drawer.rig import home_channels
 
     def place_object(object_name, seed, start=None, range_scale=1.0):
         th0 = home_channels() if start is None else np.asarray(start, dtype=float)

@@ -19,7 +19,7 @@ from omegaconf import OmegaConf
 
 from dabi_exp.util.config_dir import CONF_DIR
 from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS, STAGES
-from dabi_exp.source.sim.teleop import Teleop
+from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
 
 

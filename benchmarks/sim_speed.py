@@ -20,9 +20,10 @@ from omegaconf import OmegaConf
 
 from dabi_exp.util.config_dir import CONF_DIR
 from dabi_exp.formats.recording import save_episode
-from dabi_exp.source.sim.recorder import to_episode
-from dabi_exp.source.sim.rig import home_channels
-from dabi_exp.source.sim.teleop import Teleop, force_ratio, tracking_error
+from dabi_exp.tasks.put_in_drawer.recorder import to_episode
+from dabi_exp.tasks.put_in_drawer.rig import home_channels
+from dabi_exp.source.sim.demos import force_ratio, tracking_error
+from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
 
 def physics_only(cfg, n: int = 5000) -> float:

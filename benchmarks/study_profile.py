@@ -215,13 +215,14 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
     load_dataset = importlib.import_module("dabi_exp.formats.recording" if new_layout
                                            else "dabi_exp.recording").load_dataset
     from dabi_exp.source import prepare_recordings
-    from dabi_exp.source.sim import env as env_mod, scene as scene_mod
+    from dabi_exp.source.sim import arm_scene as scene_mod
+    from dabi_exp.tasks.put_in_drawer import env as env_mod
 
     wrap_method(BiActPolicy, "__call__", "eval.inference")
     wrap_method(BiActPolicy, "predict_batch", "eval.inference")  # batched evaluation, where it exists
     wrap_method(TemporalEnsembler, "update", "eval.inference")
-    wrap_method(scene_mod.Scene, "step", "eval.physics")
-    wrap_method(scene_mod.Scene, "render", "eval.render")
+    wrap_method(scene_mod.ArmScene, "step", "eval.physics")
+    wrap_method(scene_mod.ArmScene, "render", "eval.render")
     wrap_method(env_mod.PutInDrawerEnv, "step", "eval.control")  # minus physics/render inside
     wrap_method(env_mod.PutInDrawerEnv, "reset", "eval.reset")
 

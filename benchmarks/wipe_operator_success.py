@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from dabi_exp.source.sim.recorder import demo_seed
+from dabi_exp.source.sim.demos import demo_seed
 from dabi_exp.tasks.wipe.patches import PATCHES
 from dabi_exp.tasks.wipe.recorder import WipeTeleop
 from dabi_exp.tasks.wipe.stages import STAGES

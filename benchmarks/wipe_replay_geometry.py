@@ -17,8 +17,8 @@ import sys
 import numpy as np
 
 from dabi_exp.evaluation.placements import trial_seed
-from dabi_exp.source.sim.placement import u64
-from dabi_exp.source.sim.recorder import demo_seed
+from dabi_exp.source.sim.motion import u64
+from dabi_exp.source.sim.demos import demo_seed
 from dabi_exp.tasks.wipe.operator import WipeOperator
 from dabi_exp.tasks.wipe.patches import PATCHES
 from dabi_exp.tasks.wipe.rig import HOME_XYZ, draw_patch

@@ -141,7 +141,7 @@ def demo_grip_forces(recordings: Path) -> list[dict]:
     from omegaconf import OmegaConf
 
     from dabi_exp.formats.recording import load_dataset
-    from dabi_exp.source.sim.miss_log import close_command_index, grip_forces
+    from dabi_exp.tasks.put_in_drawer.miss_log import close_command_index, grip_forces
 
     resolved = recordings / "source_config.yaml"
     if not resolved.is_file():

@@ -110,8 +110,8 @@ def test_a_demo_recorded_on_a_faulty_clock_is_a_valid_recording(tmp_path):
     from test_sim_common import sim_cfg
 
     from dabi_exp.formats.recording import load_episode, save_episode, write_dataset_info
-    from dabi_exp.source.sim.recorder import to_episode
-    from dabi_exp.source.sim.teleop import Teleop
+    from dabi_exp.tasks.put_in_drawer.recorder import to_episode
+    from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
     cfg = sim_cfg(**{"camera.capture_jitter_s": 0.002, "camera.actual_hz": 99.0})
     rig = Teleop(cfg)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dabi_exp.source.sim.miss_log import close_command_index, grip_forces
+from dabi_exp.tasks.put_in_drawer.miss_log import close_command_index, grip_forces
 
 
 def test_close_command_needs_an_open_first():
@@ -27,7 +27,7 @@ def demo_and_cfg():
     pytest.importorskip("pybullet")
     from test_sim_common import sim_cfg
 
-    from dabi_exp.source.sim.teleop import Teleop
+    from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
     cfg = sim_cfg()
     rig = Teleop(cfg)
@@ -59,7 +59,7 @@ class LeaderReplay:
 
 def _replay(cfg, demo, force_channel=True, shift=None):
     from dabi_exp.evaluation.rollout import run_trial
-    from dabi_exp.source.sim.env import PutInDrawerEnv
+    from dabi_exp.tasks.put_in_drawer.env import PutInDrawerEnv
 
     env = PutInDrawerEnv(cfg, render=False)
     env.force_channel = force_channel

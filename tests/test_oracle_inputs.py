@@ -321,7 +321,7 @@ def test_a_recorded_demo_holds_what_the_evaluator_supplies_for_its_seed(tmp_path
 
     from dabi_exp.evaluation.evaluator import make_eval_env
     from dabi_exp.evaluation.placements import evaluation_set
-    from dabi_exp.source.sim.recorder import record_sim_dataset
+    from dabi_exp.tasks.put_in_drawer.recorder import record_sim_dataset
     from dabi_exp.tasks.seam import load_task
 
     source = tiny_sim_cfg()  # one foam_ball demo at 24x32

@@ -8,7 +8,7 @@ from omegaconf import OmegaConf
 from test_prepare_recordings import tiny_sim_cfg
 
 from dabi_exp.source.parallel_record import _merge, record_parallel, resolve_workers
-from dabi_exp.source.sim.recorder import record_sim_dataset
+from dabi_exp.tasks.put_in_drawer.recorder import record_sim_dataset
 
 
 def _same_tree(a: Path, b: Path) -> list[str]:
@@ -28,7 +28,7 @@ def test_two_processes_record_the_same_bytes_as_one(tmp_path):
     one, two = tmp_path / "one", tmp_path / "two"
     record_sim_dataset(OmegaConf.create(OmegaConf.to_container(cfg)), one, progress=False)
     two.mkdir()
-    record_parallel("dabi_exp.source.sim.recorder.record_sim_dataset", cfg, two, 2, progress=False)
+    record_parallel("dabi_exp.tasks.put_in_drawer.recorder.record_sim_dataset", cfg, two, 2, progress=False)
     assert sorted(p.name for p in two.iterdir()) == ["dataset.yaml", "episode_0000", "episode_0001"]
     assert _same_tree(one, two) == []
 
@@ -91,14 +91,14 @@ def test_prepare_recordings_hands_a_multi_object_source_to_the_workers(tmp_path,
     cfg = tiny_sim_cfg()
     cfg.objects = ["red_bouncy", "foam_ball", "table_tennis"]
     prepare_recordings(cfg, tmp_path / "a", progress=False, workers=2)
-    assert calls == [("dabi_exp.source.sim.recorder.record_sim_dataset", 2)]
+    assert calls == [("dabi_exp.tasks.put_in_drawer.recorder.record_sim_dataset", 2)]
     cfg.objects = ["foam_ball"]  # one object: one process, no pool
 
     def one_process(c, root, progress=True):
         write_synthetic_dataset(root, n_episodes=1, duration=0.3, image_shape=(8, 12))
 
     one_process.parallel_by_object = True  # eligible, so only the object count keeps it in-process
-    monkeypatch.setattr("dabi_exp.source.sim.recorder.record_sim_dataset", one_process)
+    monkeypatch.setattr("dabi_exp.tasks.put_in_drawer.recorder.record_sim_dataset", one_process)
     prepare_recordings(cfg, tmp_path / "b", progress=False, workers=2)
     assert len(calls) == 1
 

@@ -58,7 +58,7 @@ def test_footprint_grows_with_the_framed_overhead_camera():
     from hydra import compose, initialize_config_dir
     from dabi_exp.util.config_dir import CONF_DIR
 
-    from dabi_exp.source.sim.footprint import describe_footprint, pixel_footprint
+    from dabi_exp.tasks.put_in_drawer.footprint import describe_footprint, pixel_footprint
 
     with initialize_config_dir(str(CONF_DIR), version_base=None):
         study = compose("config", overrides=["source=sim_study", "source.image.height=48", "source.image.width=64"])

@@ -17,7 +17,7 @@ from test_prepare_recordings import tiny_sim_cfg
 @pytest.fixture
 def recorder(monkeypatch):
     """The sim recorder replaced by a fast synthetic one that counts its calls."""
-    import dabi_exp.source.sim.recorder as rec
+    import dabi_exp.tasks.put_in_drawer.recorder as rec
 
     calls = []
 

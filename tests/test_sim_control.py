@@ -9,8 +9,9 @@ pytest.importorskip("pybullet")
 from test_sim_common import sim_cfg
 
 from dabi_exp.source.sim.control import ControlParams, JointObserver, bilateral_refs
-from dabi_exp.source.sim.operator import ik_down
-from dabi_exp.source.sim.teleop import Teleop, force_ratio, tracking_error
+from dabi_exp.source.sim.motion import ik_down
+from dabi_exp.source.sim.demos import force_ratio, tracking_error
+from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,8 @@ pytest.importorskip("pybullet")
 
 from test_sim_common import sim_cfg
 
-from dabi_exp.source.sim.config import check_source_cfg
-from dabi_exp.source.sim.operator import PLAN, TRANSFERS, ScriptedOperator
+from dabi_exp.tasks.put_in_drawer.config import check_source_cfg
+from dabi_exp.tasks.put_in_drawer.operator import PLAN, TRANSFERS, ScriptedOperator
 from dabi_exp.util.config_dir import CONF_DIR
 
 
@@ -68,7 +68,7 @@ def test_the_corrective_source_config_composes_on_sim_seeing():
 
 @pytest.mark.slow
 def test_corrective_demos_still_complete_the_task():
-    from dabi_exp.source.sim.teleop import Teleop
+    from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
     cfg = sim_cfg(**{"operator.correction_prob": 1.0, "operator.correction_error": [0.008, 0.015],
                      "operator.correction_moves": ["to_object", "lower_object"]})

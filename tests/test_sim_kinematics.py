@@ -28,7 +28,7 @@ def test_tool_point_other_poses():
 def test_fk_matches_pybullet_urdf():
     import pybullet as p
 
-    from dabi_exp.source.sim import assets as A
+    from dabi_exp.source.sim import arm as A
 
     c = p.connect(p.DIRECT)
     try:

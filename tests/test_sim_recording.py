@@ -9,15 +9,11 @@ from test_sim_common import sim_cfg
 
 from dabi_exp.tasks.put_in_drawer.objects import STAGES
 from dabi_exp.formats.recording import load_dataset, load_episode, save_episode, write_dataset_info
-from dabi_exp.source.sim.config import check_source_cfg
-from dabi_exp.source.sim.env import PutInDrawerEnv
-from dabi_exp.source.sim.recorder import (
-    SimRecordingError,
-    demo_seed,
-    record_sim_dataset,
-    to_episode,
-)
-from dabi_exp.source.sim.teleop import Teleop
+from dabi_exp.tasks.put_in_drawer.config import check_source_cfg
+from dabi_exp.tasks.put_in_drawer.env import PutInDrawerEnv
+from dabi_exp.source.sim.demos import SimRecordingError, demo_seed
+from dabi_exp.tasks.put_in_drawer.recorder import record_sim_dataset, to_episode
+from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 import pytest
 
-from dabi_exp.source.sim.stages import SimSnapshot, StageThresholds, empty_stages, update_stages
+from dabi_exp.tasks.put_in_drawer.stages import SimSnapshot, StageThresholds, empty_stages, update_stages
 
 TH = StageThresholds()
 INNER = (0.13, 0.24, -0.064, 0.064, 0.015, 0.055)  # drawer open ~0.09 m
@@ -89,7 +89,7 @@ def test_detector_sees_a_failed_grasp_in_the_sim():
     pytest.importorskip("pybullet")
     from test_sim_common import sim_cfg
 
-    from dabi_exp.source.sim.teleop import Teleop
+    from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
     rig = Teleop(sim_cfg(**{"scene.finger_friction": 0.02}))
     try:
@@ -106,7 +106,7 @@ def test_scripted_operator_succeeds_for_every_object(name):
     pytest.importorskip("pybullet")
     from test_sim_common import sim_cfg
 
-    from dabi_exp.source.sim.teleop import Teleop
+    from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
     rig = Teleop(sim_cfg())
     try:

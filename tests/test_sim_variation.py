@@ -15,10 +15,11 @@ from dabi_exp.augment import AugmentConfigError, Dabi, Downsample, Nearest
 from dabi_exp.evaluation.placements import evaluation_set, trial_seed
 from dabi_exp.formats.recording import load_episode, save_episode, write_dataset_info
 from dabi_exp.source.sim.camera_timing import CameraTiming
-from dabi_exp.source.sim.operator import ScriptedOperator
-from dabi_exp.source.sim.placement import draw_placement, in_demo_range, nominal
-from dabi_exp.source.sim.recorder import demo_seed, to_episode
-from dabi_exp.source.sim.teleop import Teleop
+from dabi_exp.tasks.put_in_drawer.operator import ScriptedOperator
+from dabi_exp.tasks.put_in_drawer.placement import draw_placement, in_demo_range, nominal
+from dabi_exp.source.sim.demos import demo_seed
+from dabi_exp.tasks.put_in_drawer.recorder import to_episode
+from dabi_exp.tasks.put_in_drawer.teleop import Teleop
 
 IDEAL = {"camera.latency_s": 0.0, "camera.jitter_s": 0.0, "camera.drop_prob": 0.0}
 
@@ -59,8 +60,8 @@ def test_placements_stay_in_their_ranges_and_vary():
 
 
 def test_placements_keep_the_object_clear_of_the_drawer():
-    from dabi_exp.source.sim.assets import CabinetGeometry
-    from dabi_exp.source.sim.placement import DRAWER_HALF_WIDTH, clearance
+    from dabi_exp.tasks.put_in_drawer.assets import CabinetGeometry
+    from dabi_exp.tasks.put_in_drawer.placement import DRAWER_HALF_WIDTH, clearance
 
     g = CabinetGeometry()
     assert DRAWER_HALF_WIDTH == pytest.approx(g.inner_half_y + 0.006)
@@ -197,7 +198,7 @@ def test_dropped_frames_are_missing_and_index_methods_refuse_them(tmp_path):
 
 
 def test_bad_camera_timing_names_the_key():
-    from dabi_exp.source.sim.config import check_source_cfg
+    from dabi_exp.tasks.put_in_drawer.config import check_source_cfg
 
     with pytest.raises(ValueError, match="source.camera.jitter_s"):
         check_source_cfg(sim_cfg(**{"camera.jitter_s": 0.006}))
@@ -208,7 +209,7 @@ def test_bad_camera_timing_names_the_key():
 
 
 def rollout(cfg, seed=2, steps=8):
-    from dabi_exp.source.sim.env import PutInDrawerEnv
+    from dabi_exp.tasks.put_in_drawer.env import PutInDrawerEnv
 
     env = PutInDrawerEnv(cfg)
     try:

@@ -184,7 +184,7 @@ def test_a_task_config_from_before_the_hooks_gets_the_packaged_simulator():
 
     old = {"name": "put_in_drawer", "stages": ["open", "pick", "move", "place", "close"],
            "objects": {"foam_ball": {"trained": True}},
-           "env": {"_target_": "dabi_exp.source.sim.env.PutInDrawerEnv"}}
+           "env": {"_target_": "dabi_exp.tasks.put_in_drawer.env.PutInDrawerEnv"}}
     assert Task.from_cfg(old).sim == load_task("put_in_drawer").sim is not None
     assert Task.from_cfg({**old, "sim": None}).sim is None
     assert Task.from_cfg({**old, "name": "mine"}).sim is None

@@ -63,7 +63,7 @@ def test_the_operator_cleans_the_patch_inside_the_force_band(demo):
     assert abs(meta["force_median_n"] - meta["operator_force_n"]) < 1.0  # it presses as hard as it aims
     # the contact is in the recorded torques: the follower pushes on the table, the leader on the
     # hand, and action-reaction holds (tau_l + tau_f ~ 0)
-    from dabi_exp.source.sim.teleop import force_ratio
+    from dabi_exp.source.sim.demos import force_ratio
 
     wiping = np.abs(episode.follower[:, 11]) > 0.1  # joint 2's reaction torque
     assert wiping.mean() > 0.2

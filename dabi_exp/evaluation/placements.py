@@ -42,15 +42,15 @@ def trial_seed(eval_cfg: DictConfig, seed: int, trial: int, object_name: str | N
 
 
 def object_number(name: str | None) -> int:
-    """Table I's order for the sim's objects (stable whatever eval.objects lists); another task's
-    object gets a stable number from its name."""
+    """Table I's order for the legacy task's objects (Put-in-Drawer's trial seeds predate tasks,
+    stable whatever eval.objects lists); another task's object gets a stable number from its name."""
     import zlib
 
-    from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS
+    from dabi_exp.tasks.seam import LEGACY_TASK, packaged_task
 
     if name is None:
         return 0
-    names = list(ALL_OBJECTS)
+    names = packaged_task(LEGACY_TASK).object_names
     return names.index(name) if name in names else 100 + zlib.crc32(name.encode()) % 900
 
 

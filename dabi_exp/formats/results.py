@@ -30,10 +30,10 @@ from pathlib import Path
 from typing import Any
 
 from dabi_exp.util.atomic_io import atomic_write_text
-from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS, OBJECTS
-from dabi_exp.tasks.put_in_drawer.objects import STAGES as _STAGES
 
-STAGES: tuple[str, ...] = tuple(_STAGES)
+# The stages of a results file that names none: the first format, written before tasks, when every
+# result was Put-in-Drawer's (tests check this is still that task's list).
+STAGES: tuple[str, ...] = ("open", "pick", "move", "place", "close")
 RESULTS_RELPATH = Path("eval") / "results.json"
 # Fields that measure the machine (wall-clock timings) or name where the run was (paths), not the
 # experiment: two runs of the same command, seed and thread count differ only in these.
@@ -98,6 +98,12 @@ def _require(mapping: Mapping, key: str, kind, where: str, field: str):
     return value
 
 
+def _legacy_objects() -> list[str]:
+    from dabi_exp.tasks.seam import LEGACY_TASK, packaged_task
+
+    return packaged_task(LEGACY_TASK).object_names
+
+
 def result_stages(data: Mapping, where: str = "results") -> tuple[str, ...]:
     """The stage keys of a results dict in order: its ``"stages"`` list, else Put-in-Drawer's."""
     if "stages" not in data:
@@ -123,8 +129,9 @@ def validate_results(data: Any, where: str) -> dict:
     _require(data, "method", str, where, "method")
     _require(data, "seed", int, where, "seed")
     order = result_stages(data, where)
-    # a task's results name their objects themselves; the Put-in-Drawer default knows Table I's
-    known_objects = OBJECTS if "stages" not in data else None
+    # a task's results name their objects themselves; a file of the first format is the legacy
+    # task's (Put-in-Drawer: Table I's objects)
+    known_objects = _legacy_objects() if "stages" not in data else None
     objects = _require(data, "objects", list, where, "objects")
     seen: set[str] = set()
     for i, entry in enumerate(objects):
@@ -137,7 +144,7 @@ def validate_results(data: Any, where: str) -> dict:
         if known_objects is not None and name not in known_objects:
             raise ValueError(
                 f"{where}: '{at}.object' is unknown object {name!r}; known objects are "
-                f"{list(ALL_OBJECTS)}"
+                f"{list(known_objects)}"
             )
         if name in seen:
             raise ValueError(f"{where}: '{at}.object' {name!r} appears more than once")

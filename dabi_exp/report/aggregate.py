@@ -22,14 +22,11 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS, OBJECTS
+from dabi_exp.formats.results import STAGES, result_stages
 from dabi_exp.report.checkpoints import CurvePoint, load_curve_points
 from dabi_exp.report.discovery import Run, find_runs, shown_path
 from dabi_exp.report.seeds import SeedStatistics, seed_statistics
-from dabi_exp.formats.results import STAGES, result_stages
-from dabi_exp.tasks.seam import load_paper_table
-
-PUT_IN_DRAWER_PAPER = "dabi_exp.report.paper.PAPER_TABLE2"  # results files that name no task
+from dabi_exp.tasks.seam import LEGACY_TASK, Task, load_paper_table, packaged_task
 
 GROUPS: tuple[str, ...] = ("trained", "untrained", "all")
 Z_95 = 1.959963984540054  # two-sided 95% normal quantile
@@ -188,20 +185,25 @@ def _pct(k: int, n: int) -> float:
     return 100.0 * k / n
 
 
+def _legacy_task() -> tuple[str, str, tuple[str, ...], str | None]:
+    task = packaged_task(LEGACY_TASK)
+    return LEGACY_TASK, task.title or LEGACY_TASK, STAGES, task.paper_table
+
+
 def _task_of(run: Run) -> tuple[str, str, tuple[str, ...], str | None]:
-    """(task, title, stages, paper table path) a results file names; Put-in-Drawer's when it
-    names none (files written before tasks were configurable)."""
+    """(task, title, stages, paper table path) a results file names; the legacy task's
+    (Put-in-Drawer) when it names none (files written before tasks were configurable)."""
     data = run.data
     if "stages" not in data:
-        return "put_in_drawer", "Put-in-Drawer", STAGES, PUT_IN_DRAWER_PAPER
+        return _legacy_task()
     name = str(data.get("task", "task"))
     return name, str(data.get("task_title") or name), result_stages(data), data.get("paper_table")
 
 
-def _label(obj: str, entry: dict) -> str:
+def _label(obj: str, entry: dict, task: Task | None) -> str:
     if isinstance(entry.get("label"), str):
         return entry["label"]
-    return OBJECTS[obj].label if obj in OBJECTS else obj
+    return task.objects[obj].label if task is not None and obj in task.objects else obj
 
 
 def build_collection(runs: list[Run], problems: list[str] | None = None,
@@ -209,8 +211,9 @@ def build_collection(runs: list[Run], problems: list[str] | None = None,
     """Compute every number of the tables from valid runs (all of one task: runs of another
     task than the first run's are named in the problems and left out)."""
     problems = list(problems or [])
-    task = _task_of(runs[0]) if runs else ("put_in_drawer", "Put-in-Drawer", STAGES, PUT_IN_DRAWER_PAPER)
+    task = _task_of(runs[0]) if runs else _legacy_task()
     name, title, stages, paper_path = task
+    packaged = packaged_task(name)  # a task we ship: its table order, labels and trained flags
     kept = []
     for run in runs:
         other = _task_of(run)
@@ -235,8 +238,9 @@ def build_collection(runs: list[Run], problems: list[str] | None = None,
         for entry in run.data["objects"]:
             if entry["object"] not in object_order:
                 object_order.append(entry["object"])
-    if name == "put_in_drawer":  # Table I's order, whatever order the files list them in
-        object_order.sort(key=lambda o: ALL_OBJECTS.index(o) if o in ALL_OBJECTS else len(ALL_OBJECTS))
+    if name == LEGACY_TASK and packaged is not None:  # Table I's order, whatever order the files list them in
+        catalogue = packaged.object_names
+        object_order.sort(key=lambda o: catalogue.index(o) if o in catalogue else len(catalogue))
     paper_methods = list(paper or {})
     methods = [m for m in paper_methods if m in first_seen] + [
         m for m in first_seen if m not in paper_methods
@@ -275,10 +279,11 @@ def build_collection(runs: list[Run], problems: list[str] | None = None,
             flags = {e["trained"] for _, e in entries}
             trained = entries[0][1]["trained"]
             if len(flags) > 1:
-                trained = OBJECTS[obj].trained if obj in OBJECTS else trained
+                known = packaged is not None and obj in packaged.objects
+                trained = packaged.objects[obj].trained if known else trained
                 problems.append(
                     f"method {method!r} object {obj!r}: runs disagree on 'trained'; "
-                    f"using {trained} ({'dabi_exp.tasks.put_in_drawer.objects' if obj in OBJECTS else 'the first run'})"
+                    f"using {trained} ({f'conf/task/{name}.yaml' if known else 'the first run'})"
                 )
             counts = {s: 0 for s in stages}
             n = 0
@@ -302,7 +307,7 @@ def build_collection(runs: list[Run], problems: list[str] | None = None,
                 per_seed=per_seed,
                 mean={s: _mean([p[s] for p in per_seed]) for s in stages},
                 std={s: _std([p[s] for p in per_seed]) for s in stages},
-                label=_label(obj, entries[0][1]),
+                label=_label(obj, entries[0][1], packaged),
                 last_stage=last,
                 paper_values=paper_row(method, obj),
             )

@@ -1,13 +1,11 @@
 """The paper's Table II (Put-in-Drawer, real robot), as data.
 
-Transcribed from ``reference/dabi_paper.tex`` (table ``tab:ER``). Each object was evaluated five
-times; values are percent of those 5 trials reaching each cumulative stage; ``total`` is the
-paper's Total column (equal to Close everywhere in the paper).
+Transcribed from the paper's table ``tab:ER`` row by row, under the Put-in-Drawer task's object
+names. Each object was evaluated five times; values are percent of those 5 trials reaching each
+cumulative stage; ``total`` is the paper's Total column (equal to Close everywhere in the paper).
 """
 
 from __future__ import annotations
-
-from dabi_exp.tasks.put_in_drawer.objects import ALL_OBJECTS
 
 PAPER_TRIALS_PER_OBJECT = 5
 PAPER_COLUMNS: tuple[str, ...] = ("open", "pick", "move", "place", "close", "total")
@@ -45,9 +43,16 @@ _M2 = {
     "eye_cream":    (80, 80, 80, 80, 80, 80),
     "glue_jar":     (40, 40, 40, 40, 40, 40),
 }
-_M3 = {name: (100, 100, 100, 100, 100, 100) for name in ALL_OBJECTS}
-_M3["red_bouncy"] = (80, 80, 80, 80, 80, 80)
-_M3["black_bouncy"] = (80, 80, 80, 80, 80, 80)
+_M3 = {
+    "foam_ball":    (100, 100, 100, 100, 100, 100),
+    "red_bouncy":   (80, 80, 80, 80, 80, 80),
+    "pink_bouncy":  (100, 100, 100, 100, 100, 100),
+    "black_bouncy": (80, 80, 80, 80, 80, 80),
+    "table_tennis": (100, 100, 100, 100, 100, 100),
+    "bottle_cap":   (100, 100, 100, 100, 100, 100),
+    "eye_cream":    (100, 100, 100, 100, 100, 100),
+    "glue_jar":     (100, 100, 100, 100, 100, 100),
+}
 
 # method -> object -> column -> percent
 PAPER_TABLE2: dict[str, dict[str, dict[str, float]]] = {

@@ -7,7 +7,7 @@ not change its demos: the merged dataset is byte-identical to a one-process reco
 A sweep's first job records while the others wait on the cache lock, so giving that job every
 core cuts the wait (40 Put-in-Drawer demos: ~6 min on one core).
 
-The merge relies on what the shared recording loop does (``source.sim.recorder.
+The merge relies on what the shared recording loop does (``source.sim.demos.
 record_demo_dataset``): ``episode_%04d`` in the order of ``source.objects`` x
 ``source.demos_per_object``, each with its object in ``meta.yaml``. So only a recorder that says
 it is built on that loop (``recorder.parallel_by_object = True``) is run in parallel, and a merge

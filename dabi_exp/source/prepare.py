@@ -19,9 +19,9 @@ from filelock import FileLock
 from omegaconf import DictConfig, OmegaConf
 
 import dabi_exp
-from dabi_exp.util.atomic_io import atomic_directory
 from dabi_exp.formats.recording import RecordingError, load_dataset, load_dataset_info
 from dabi_exp.source.manifest import manifest_problem, write_manifest
+from dabi_exp.util.atomic_io import atomic_directory
 
 log = logging.getLogger(__name__)
 
@@ -35,18 +35,15 @@ def source_kind(source_cfg: DictConfig) -> str:
     return kind
 
 
-# Put-in-Drawer's recorder: demos it records keep the hash they had before tasks brought their own
-DEFAULT_RECORDER = "dabi_exp.source.sim.recorder.record_sim_dataset"
-
-
 def source_hash(source_cfg: DictConfig, recorder: str | None = None) -> str:
     """Hash of everything that shapes generated demos: the source config (minus where it is
-    written), the package version (a new simulator version may record different data) and the
-    task's recorder when it is not Put-in-Drawer's (two tasks' demos never share a cache entry)."""
+    written), the package version (a new simulator version may record different data) and
+    ``recorder``, the task's ``recorder_cache_key`` (two tasks' demos never share a cache entry;
+    None for the recorders whose demos predate that rule)."""
     content = OmegaConf.to_container(source_cfg, resolve=True)
     content.pop("root", None)
     keyed = {"source": content, "version": dabi_exp.__version__}
-    if recorder not in (None, DEFAULT_RECORDER):
+    if recorder is not None:
         keyed["recorder"] = recorder
     blob = json.dumps(keyed, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
@@ -77,7 +74,7 @@ def prepare_recordings(source_cfg: DictConfig, cache_dir: str | Path, progress: 
         from dabi_exp.tasks.seam import default_task
 
         task = default_task()
-    key = source_hash(source_cfg, (task.sim or {}).get("recorder"))
+    key = source_hash(source_cfg, task.recorder_cache_key)
     root = Path(str(source_cfg.root)).expanduser() if source_cfg.get("root") else \
         Path(cache_dir).expanduser() / "recordings" / f"sim-{key}"
     if _complete(root, key) and manifest_problem(root) is None:

@@ -22,6 +22,7 @@ need nothing but the results files.
 from __future__ import annotations
 
 import abc
+import functools
 import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -75,11 +76,27 @@ class TaskObject:
 
 SIM_HOOKS = ("recorder", "placements", "footprint")
 
+# Put-in-Drawer's sim lived in dabi_exp/source/sim before it became a task package: the task configs
+# saved in older run dirs name these paths, and their runs still evaluate and record.
+MOVED_PATHS = {
+    "dabi_exp.source.sim.env.PutInDrawerEnv": "dabi_exp.tasks.put_in_drawer.env.PutInDrawerEnv",
+    "dabi_exp.source.sim.recorder.record_sim_dataset": "dabi_exp.tasks.put_in_drawer.recorder.record_sim_dataset",
+    "dabi_exp.source.sim.placement.trial_placement": "dabi_exp.tasks.put_in_drawer.placement.trial_placement",
+    "dabi_exp.source.sim.footprint.pixel_footprint": "dabi_exp.tasks.put_in_drawer.footprint.pixel_footprint",
+}
+# Results files and recordings that name no task were written before tasks were configurable: they
+# are all this task's.
+LEGACY_TASK = "put_in_drawer"
+# Recorders whose demos keep the cache key they had before tasks brought recorders of their own
+# (Put-in-Drawer's): the key names any other task's recorder.
+UNKEYED_RECORDERS = frozenset({"dabi_exp.tasks.put_in_drawer.recorder.record_sim_dataset"})
+
 
 def import_dotted(path: str, key: str) -> Any:
     """The object a dotted path (``pkg.module.name``) names; ValueError naming ``key`` otherwise."""
     import importlib
 
+    path = MOVED_PATHS.get(str(path), path)  # a hook path handed on as text (recording workers)
     module, _, attr = str(path).rpartition(".")
     try:
         return getattr(importlib.import_module(module), attr)
@@ -148,6 +165,11 @@ class Task:
         if env is not None and not (isinstance(env, Mapping) and isinstance(env.get("_target_"), str)):
             raise ValueError(f"{key}.env must be null (nothing to roll out) or hold a _target_ "
                              f"(a dabi_exp.tasks.seam.TaskEnv subclass), got {env!r}")
+        if env is not None and env["_target_"] in MOVED_PATHS:  # an older run's saved task config
+            from omegaconf import OmegaConf
+
+            env = OmegaConf.create({**OmegaConf.to_container(OmegaConf.create(dict(env))),
+                                    "_target_": MOVED_PATHS[env["_target_"]]})
         # a config without the key predates the hooks (an older run's config_resolved.yaml): a
         # packaged task of that name lends its simulator; `sim: null` says there is none
         sim = cfg["sim"] if "sim" in cfg else _packaged_sim(name)
@@ -161,7 +183,14 @@ class Task:
             for hook in SIM_HOOKS:
                 if sim.get(hook) is not None and not isinstance(sim[hook], str):
                     raise ValueError(f"{key}.sim.{hook} must be null or a dotted path, got {sim[hook]!r}")
+            sim = {hook: MOVED_PATHS.get(path, path) for hook, path in sim.items()}
         return cls(name, tuple(stages), objs, paper, title, env, dict(sim) if sim is not None else None)
+
+    @property
+    def recorder_cache_key(self) -> str | None:
+        """What of the task's recorder goes into its demos' cache key (None: nothing)."""
+        recorder = (self.sim or {}).get("recorder")
+        return None if recorder is None or recorder in UNKEYED_RECORDERS else str(recorder)
 
     def check_objects(self, names: Iterable[str], where: str) -> list[str]:
         """Return ``names`` as a list, or raise naming ``where`` and the objects the task lacks."""
@@ -269,9 +298,26 @@ def known_trained(task_name: str, object_name: str) -> bool | None:
     return None if obj is None else obj.trained
 
 
+@functools.lru_cache(maxsize=None)
+def packaged_task(name: str) -> Task | None:
+    """The packaged task ``name`` (read once), or None when none is packaged under that name."""
+    try:
+        return load_task(name)
+    except ValueError:
+        return None
+
+
 def default_task() -> Task:
-    """Put-in-Drawer, for callers that predate tasks (evaluate_checkpoint without ``task``)."""
-    return load_task("put_in_drawer")
+    """The task ``conf/config.yaml`` chooses by default (``task: put_in_drawer``), for callers
+    without a run config (evaluate_checkpoint without ``task``, scripts)."""
+    from omegaconf import OmegaConf
+
+    from dabi_exp.util.config_dir import CONF_DIR
+
+    for entry in OmegaConf.load(CONF_DIR / "config.yaml").get("defaults", []):
+        if hasattr(entry, "get") and entry.get("task") is not None:
+            return load_task(str(entry.get("task")))
+    raise ValueError(f"{CONF_DIR / 'config.yaml'}: its defaults list chooses no task")
 
 
 def env_source_cfg(source_cfg, eval_cfg):

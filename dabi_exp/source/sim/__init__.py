@@ -1,32 +1,17 @@
-"""``source=sim``: PyBullet Put-in-Drawer with four-channel bilateral teleoperation.
+"""``source=sim``: the task-neutral PyBullet engine every sim task stands on.
 
-Public API (imported lazily so that ``import dabi_exp.source.sim`` does not need pybullet):
+- ``kinematics`` — FK/IK of the OpenMANIPULATOR-X-like arm; ``arm`` — its URDF, joint indices and
+  the table; ``arm_scene`` — :class:`ArmScene`, the world with the arm and the two cameras that a
+  task's scene extends;
+- ``control`` — four-channel bilateral control (DOB, RFOB, the leader model);
+  ``bilateral_loop`` — the 1 kHz loop that records a demo or rolls a policy out;
+  ``camera_timing`` — the camera clock (jitter, drops, latency);
+- ``rig`` — :class:`BilateralRig`, what a task's demo recorder and rollout env share;
+  ``task_env`` — :class:`SimTaskEnv`, the rollout half of a sim task's env;
+- ``motion`` — the tool-down IK, minimum-jerk moves, the operator's hand and seed streams;
+  ``demos`` — one recorded demo, its tracking metrics and the recording loop with retries;
+  ``config`` — config access.
 
-* :func:`record_sim_dataset` (``recorder``) — record the demos of a source config into a dir;
-* :class:`PutInDrawerEnv`, :class:`Observation` (``env``) — rollouts with a policy's leader refs;
-* :func:`check_source_cfg` (``config``) — validation of ``conf/source/sim.yaml``;
-* ``stages`` — the pure stage detector; ``kinematics`` — FK/IK of the arm.
+The tasks themselves (their scenes, operators, stages and recorders) live in ``dabi_exp/tasks/``:
+Put-in-Drawer in ``tasks/put_in_drawer``, wipe in ``tasks/wipe``. Nothing here imports a task.
 """
-
-from __future__ import annotations
-
-import importlib
-
-_EXPORTS = {
-    "record_sim_dataset": "recorder",
-    "SimRecordingError": "recorder",
-    "demo_seed": "recorder",
-    "PutInDrawerEnv": "env",
-    "Observation": "env",
-    "check_source_cfg": "config",
-    "Teleop": "teleop",
-    "DemoResult": "teleop",
-}
-
-__all__ = list(_EXPORTS)
-
-
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .placement import u64
+from .motion import u64
 
 CAMERA_STREAM = 13  # np.random.default_rng([seed, 13, camera index])
 

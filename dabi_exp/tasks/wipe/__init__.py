@@ -6,6 +6,7 @@ placed at random (position and any yaw), so the cameras must find it; a mark is 
 where the eraser passes over it while pressing with a normal force inside a band, and cleaned
 marks vanish from the rendered images. Stages (cumulative): reach, contact, half, clean, lift.
 
-It reuses the Put-in-Drawer sim's arm, four-channel bilateral controller, observers and camera
-clock (``dabi_exp.source.sim``) without changing them.
+It stands on the sim engine (``dabi_exp.source.sim``: the arm scene, four-channel bilateral
+controller and loop, observers, camera clock, rig, env base, hand model and recording loop), as
+Put-in-Drawer does, and imports nothing of Put-in-Drawer.
 """

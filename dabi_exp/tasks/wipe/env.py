@@ -5,43 +5,26 @@ eraser's force and the marks are this task's."""
 from __future__ import annotations
 
 from dabi_exp.source.sim.bilateral_loop import FollowerRollout, Observation
-from dabi_exp.source.sim.scene import channel_limits
-from dabi_exp.tasks.seam import TaskEnv
+from dabi_exp.source.sim.task_env import SimTaskEnv
 
 from .patches import check_patch_names
-from .rig import PatchPlacement, WipeRig, in_demo_range
+from .rig import WipeRig, in_demo_range
 from .scene import CAMERA_NAMES
 from .stages import StageTracker
 
 
-class WipeEnv(WipeRig, TaskEnv):
+class WipeEnv(WipeRig, SimTaskEnv):
     """``reset(patch, seed)`` then ``step(leader_ref)`` once per camera period. Deterministic in
     the seed: the world is rebuilt on every reset and the patch and camera timing come from
     ``seed`` only. ``placement_range`` widens the patch's jitter; ``render=False`` (blind
     replay) renders nothing."""
 
-    camera_names: tuple[str, ...] = CAMERA_NAMES
-    source_kinds = ("sim",)
-
-    @property
-    def camera_hz(self) -> float:
-        return float(self.cfg.camera_hz)
+    placement_in_range = staticmethod(in_demo_range)
 
     def __init__(self, source_cfg, placement_range: float = 1.0, render: bool = True):
         super().__init__(source_cfg)
-        if not float(placement_range) > 0:
-            raise ValueError(f"eval.placement_range must be positive, got {placement_range}")
-        self.placement_range = float(placement_range)
-        self.render = bool(render)
-        self.joint_limits = channel_limits()
-        self.placement: PatchPlacement | None = None
+        self.init_rollout(placement_range, render)
         self.patch_name: str | None = None
-        self._follower: FollowerRollout | None = None
-
-    def placement_record(self) -> dict:
-        if self.placement is None:
-            raise RuntimeError("WipeEnv.placement_record called before reset")
-        return {**self.placement.as_meta(), "in_demo_range": in_demo_range(self.cfg.scene, self.placement)}
 
     def reset(self, object_name: str, seed: int) -> Observation:
         check_patch_names([object_name], "WipeEnv.reset")

@@ -20,10 +20,9 @@ import math
 import numpy as np
 
 from dabi_exp.source.sim import kinematics as K
-from dabi_exp.source.sim.operator import ik_down, min_jerk
+from dabi_exp.source.sim.motion import HandModel, ik_down, min_jerk
 
 from .scene import ERASER_HALF, ERASER_REACH
-
 
 LANE_SLACK = 0.006  # m of the patch's width the lanes cover beyond it (the follower wanders a little)
 STROKE_DWELL_S = 0.25  # s held at each stroke's end, still pressing
@@ -132,12 +131,7 @@ class WipeOperator:
         self.segments = segs
         self.settle = float(op_cfg.settle)
         self.duration = self.settle + sum(d for _, d, _ in segs)
-        om = np.asarray(op_cfg.hand_omega, dtype=float)
-        self.kp = hand_inertia * om**2
-        self.kd = hand_inertia * 2 * float(op_cfg.hand_zeta) * om
-        self.tremor_std = np.asarray(op_cfg.force_noise, dtype=float)
-        self.tremor = np.zeros(5)
-        self.tremor_a = float(op_cfg.tremor_cutoff) * dt
+        self.hand_model = HandModel(op_cfg, hand_inertia, dt)
         self.gain = float(op_cfg.force_gain)
         self.approach_speed = float(op_cfg.approach_speed)
         self.grip = float(grip)
@@ -179,6 +173,4 @@ class WipeOperator:
         th = np.append(ik_down(xyz), self.grip)
         om = (th - self.theta_prev) / self.dt
         self.theta_prev = th
-        self.tremor += self.tremor_a * (self.rng.normal(0, 1, 5) * self.tremor_std * math.sqrt(2 / self.tremor_a)
-                                        - self.tremor)
-        return self.kp * (th - theta_l) + self.kd * (om - omega_l) + push + self.tremor
+        return self.hand_model.torque(self.rng, th, om, theta_l, omega_l, push)

@@ -10,15 +10,15 @@ import numpy as np
 
 from dabi_exp.formats.recording import CameraStream, Episode
 from dabi_exp.source.sim.bilateral_loop import record_bilateral
-from dabi_exp.source.sim.placement import u64
-from dabi_exp.source.sim.recorder import record_demo_dataset
-from dabi_exp.source.sim.teleop import force_ratio, tracking_error
+from dabi_exp.source.sim.demos import force_ratio, record_demo_dataset, tracking_error
+from dabi_exp.source.sim.motion import u64
 
 from .operator import WipeOperator
 from .patches import PATCHES
 from .rig import HOME_XYZ, WipeRig
 from .scene import CAMERA_NAMES
 from .stages import STAGES, StageTracker
+
 
 class WipeTeleop(WipeRig):
     """One pybullet client; ``run(patch, seed)`` records one demo and returns it as an Episode

@@ -4,16 +4,13 @@ where a seed puts the patch (so a demo and a rollout with one seed agree)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from dabi_exp.source.sim.camera_timing import CameraTiming
 from dabi_exp.source.sim.config import as_cfg
-from dabi_exp.source.sim.control import ControlParams
-from dabi_exp.source.sim.operator import ik_down
-from dabi_exp.source.sim.placement import u64
+from dabi_exp.source.sim.motion import ik_down, u64
+from dabi_exp.source.sim.rig import BilateralRig
 
 from .patches import check_patch_names
 from .scene import WipeScene
@@ -89,17 +86,11 @@ def home_channels(grip: float) -> np.ndarray:
     return np.append(ik_down(HOME_XYZ), grip)
 
 
-class WipeRig:
+class WipeRig(BilateralRig):
     def __init__(self, source_cfg):
         cfg = as_cfg(source_cfg)
         check_wipe_cfg(cfg)
-        self.cfg = cfg
-        self.dt = 1.0 / float(cfg.robot_hz)
-        self.ratio = int(round(float(cfg.robot_hz) / float(cfg.camera_hz)))
-        self.params = ControlParams.from_cfg(cfg.control, cfg.robot_hz)
-        self.thresholds = WipeThresholds.from_cfg(cfg.stages)
-        self.camera_timing = CameraTiming.from_cfg(cfg.get("camera"), cfg.robot_hz, cfg.camera_hz)
-        self.scene = WipeScene(cfg.scene, self.dt, (int(cfg.image.height), int(cfg.image.width)))
+        super().__init__(cfg, WipeThresholds.from_cfg(cfg.stages), WipeScene)
         self.grip = float(cfg.operator.grip)
 
     def place_patch(self, patch_name: str, seed: int, range_scale: float = 1.0) -> tuple[PatchPlacement, np.ndarray]:
@@ -107,9 +98,3 @@ class WipeRig:
         th0 = home_channels(self.grip)
         self.scene.build(patch_name, pl.patch_xy, pl.patch_yaw, th0)
         return pl, th0
-
-    def frame_aligned_ticks(self, duration: float) -> int:
-        return int(math.floor(duration / self.dt / self.ratio)) * self.ratio + 1
-
-    def close(self) -> None:
-        self.scene.close()

@@ -1,8 +1,7 @@
 """The PyBullet wipe world: table, the follower arm holding an eraser, and a patch of marks.
 
-The arm, its torque-controlled joints and both cameras are the Put-in-Drawer sim's
-(:class:`dabi_exp.source.sim.scene.Scene`'s methods, reused unchanged); the world built around
-them is this task's. The eraser is a box fixed to the tool point (the gripper holds it from the
+The arm, its torque-controlled joints and both cameras are the sim engine's
+(:class:`dabi_exp.source.sim.arm_scene.ArmScene`); the world built around them is this task's. The eraser is a box fixed to the tool point (the gripper holds it from the
 start); the marks are a grid of flat visual-only tiles on the table. A mark is wiped when, at a
 control tick, its centre lies under the eraser's bottom face while the eraser presses on the
 table with a normal force inside ``[force_min, force_max]`` N; a wiped mark is hidden, so the
@@ -17,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from dabi_exp.source.sim import assets as A
-from dabi_exp.source.sim.scene import CAMERA_NAMES, Scene  # noqa: F401 (the cameras are the same)
+from dabi_exp.source.sim import arm as A
+from dabi_exp.source.sim.arm_scene import CAMERA_NAMES, ArmScene  # noqa: F401 (the cameras are the same)
 
 from .patches import PATCHES
 
@@ -40,25 +39,13 @@ class WipeSnapshot:
     patch_radius: float  # m, half the diagonal of the patch
 
 
-class WipeScene(Scene):
+class WipeScene(ArmScene):
     """One DIRECT pybullet client. ``build(patch, patch_xy, yaw, arm_q0)`` (re)creates the world
     from scratch, so equal inputs give bit-identical physics; ``wipe()`` after every physics step
     updates the marks."""
 
     def __init__(self, scene_cfg, dt: float, image_hw: tuple[int, int]):
-        # Scene's methods (read, apply, gravity, render, the gripper camera) need these fields only;
-        # its own __init__ would also lay out a cabinet this world does not have.
-        self.cfg, self.dt = scene_cfg, dt
-        self.h, self.w = int(image_hw[0]), int(image_hw[1])
-        self.client = p.connect(p.DIRECT)
-        self.urdf = A.arm_urdf_path()
-        self._ks = float(scene_cfg.finger_sync_stiffness)
-        self._ds = float(scene_cfg.finger_sync_damping)
-        self._mount = np.asarray(scene_cfg.gripper_cam_mount, dtype=float)
-        self._tilt = math.tan(math.radians(float(scene_cfg.gripper_cam_tilt_deg)))
-        self._proj_o = p.computeProjectionMatrixFOV(float(scene_cfg.overhead_fov), self.w / self.h, 0.05, 2.0)
-        self._proj_g = p.computeProjectionMatrixFOV(float(scene_cfg.gripper_fov), self.w / self.h, 0.01, 1.0)
-        self._view_o = p.computeViewMatrix(list(scene_cfg.overhead_eye), list(scene_cfg.overhead_target), [1, 0, 0])
+        super().__init__(scene_cfg, dt, image_hw)
         self.force_band = (float(scene_cfg.force_min), float(scene_cfg.force_max))
         self.patch_name: str | None = None
 

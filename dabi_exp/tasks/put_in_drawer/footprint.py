@@ -13,16 +13,17 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 
+from dabi_exp.source.sim.config import as_cfg
+from dabi_exp.source.sim.motion import ik_down
 from dabi_exp.tasks.seam import describe_footprint  # noqa: F401 - the text of the format returned here
 
-from .config import as_cfg, check_source_cfg
-from .operator import ik_down
+from .config import check_source_cfg
 from .placement import nominal
 from .rig import HOME_GRIP, home_channels
-from .scene import CAMERA_NAMES, Scene
+from .scene import CAMERA_NAMES, DrawerScene
 
 
-def _mask(scene: Scene, camera: str) -> np.ndarray:
+def _mask(scene: DrawerScene, camera: str) -> np.ndarray:
     view = scene._view_o if camera == "overhead" else scene._gripper_view()
     proj = scene._proj_o if camera == "overhead" else scene._proj_g
     out = p.getCameraImage(scene.w, scene.h, view, proj, renderer=p.ER_TINY_RENDERER, shadow=0,
@@ -38,7 +39,7 @@ def pixel_footprint(source_cfg, object_name: str | None = None) -> dict:
     cfg = as_cfg(source_cfg)
     check_source_cfg(cfg)
     name = object_name or str(next(iter(cfg.objects)))
-    scene = Scene(cfg.scene, 1.0 / float(cfg.robot_hz), (int(cfg.image.height), int(cfg.image.width)))
+    scene = DrawerScene(cfg.scene, 1.0 / float(cfg.robot_hz), (int(cfg.image.height), int(cfg.image.width)))
     base = nominal(cfg.scene)
     j = float(cfg.scene.object_jitter)
     spots = [base.object_xy] + [(base.object_xy[0] + sx * j, base.object_xy[1] + sy * j)

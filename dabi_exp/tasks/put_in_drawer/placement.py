@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dabi_exp.source.sim.motion import u64
+
 # Stream ids of one seed (np.random.default_rng([seed, id])): 7 = object (the original stream, so
 # object placements with cabinet_jitter = 0 are the ones recorded before the cabinet moved),
 # 8 = cabinet. The operator (11, 12) and the cameras (13) have their own.
@@ -21,11 +23,6 @@ OBJECT_STREAM, CABINET_STREAM = 7, 8
 # pulled-out drawer reaches over the table beside the object; kept pure here (no pybullet import).
 DRAWER_HALF_WIDTH = 0.070
 MAX_DRAWS = 1000
-
-
-def u64(seed: int) -> int:
-    """Any int seed (negative too) as a SeedSequence-friendly non-negative int."""
-    return int(seed) & 0xFFFFFFFFFFFFFFFF
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,8 @@
-"""The PyBullet Put-in-Drawer world: table, follower arm, cabinet with drawer, one object;
-torque-controlled follower joints, two cameras, and a snapshot for the stage detector."""
+"""The world every sim task shares: one DIRECT pybullet client with the table, the follower arm
+(torque-controlled joints, mirrored fingers) and the two cameras (overhead, gripper), rendered
+with TinyRenderer. A task's scene subclasses :class:`ArmScene`, builds the rest of its world in
+``build`` (starting from :meth:`ArmScene._new_world`, ending with
+:meth:`ArmScene._table_as_background`) and reads its own snapshot for the stage detector."""
 
 from __future__ import annotations
 
@@ -8,25 +11,21 @@ import math
 import numpy as np
 import pybullet as p
 
-from . import assets as A
+from . import arm
 from . import kinematics as K
-from .stages import SimSnapshot
 
 CAMERA_NAMES: tuple[str, ...] = ("overhead", "gripper")
 
 
-class Scene:
-    """One DIRECT pybullet client. ``build(object_name, object_xy, yaw, arm_q0, cabinet_xy)``
-    (re)creates the world from scratch so that equal inputs give bit-identical physics."""
+class ArmScene:
+    """Equal inputs to a task's ``build`` give bit-identical physics: the world is made anew."""
 
     def __init__(self, scene_cfg, dt: float, image_hw: tuple[int, int]):
         self.cfg = scene_cfg
         self.dt = dt
         self.h, self.w = int(image_hw[0]), int(image_hw[1])
         self.client = p.connect(p.DIRECT)
-        self.geom = A.CabinetGeometry(front_x=float(scene_cfg.cabinet_x))
-        self.urdf = A.arm_urdf_path()
-        self.object_name: str | None = None
+        self.urdf = arm.arm_urdf_path()
         self._ks = float(scene_cfg.finger_sync_stiffness)  # read once: OmegaConf access is slow per tick
         self._ds = float(scene_cfg.finger_sync_damping)
         self._mount = np.asarray(scene_cfg.gripper_cam_mount, dtype=float)
@@ -39,31 +38,6 @@ class Scene:
         self._view_o = p.computeViewMatrix(eye, target, [1, 0, 0])
 
     # -- world ----------------------------------------------------------------------------------
-    def build(self, object_name: str, object_xy, yaw: float, arm_q0: np.ndarray, cabinet_xy=None) -> None:
-        """``cabinet_xy``: world (x of the front face, y of the centre line); None = the config's
-        nominal ``scene.cabinet_x`` / ``scene.cabinet_y``."""
-        c, cfg = self.client, self.cfg
-        if cabinet_xy is None:
-            cabinet_xy = (float(cfg.cabinet_x), float(cfg.get("cabinet_y", 0.0)))
-        self.geom = A.CabinetGeometry(front_x=float(cabinet_xy[0]), center_y=float(cabinet_xy[1]))
-        self._new_world()
-        self.cabinet = A.create_cabinet(c, self.geom, float(cfg.drawer_mass), float(cfg.drawer_surface_friction))
-        # Drawer runners: a velocity motor at zero speed with a small force is Coulomb friction.
-        p.setJointMotorControl2(self.cabinet, 0, p.VELOCITY_CONTROL, targetVelocity=0,
-                                force=float(cfg.drawer_friction), physicsClientId=c)
-        for j in A.FINGER_JOINTS:
-            p.changeDynamics(self.arm, j, lateralFriction=float(cfg.finger_friction),
-                             spinningFriction=float(cfg.finger_spinning_friction), physicsClientId=c)
-        for j in range(-1, 4):
-            p.changeDynamics(self.arm, j, lateralFriction=0.5, physicsClientId=c)
-        self._pose_arm(arm_q0)
-        self.object_name = object_name
-        hz = A.object_half_height(object_name)
-        self.object_half_height = hz
-        self.object = A.create_object(c, object_name, [object_xy[0], object_xy[1], hz + 0.0005], yaw)
-        self._zeros6 = [0.0] * 6
-        self._table_as_background()
-
     def _new_world(self) -> None:
         """An empty world with this scene's physics settings, the table and the arm (unposed)."""
         c, cfg = self.client, self.cfg
@@ -71,17 +45,17 @@ class Scene:
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=int(cfg.solver_iterations),
                                     deterministicOverlappingPairs=1, physicsClientId=c)
-        self.table = A.create_table(c, float(cfg.table_friction))
+        self.table = arm.create_table(c, float(cfg.table_friction))
         self.arm = p.loadURDF(self.urdf, [0, 0, 0], useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
                               physicsClientId=c)
 
     def _pose_arm(self, arm_q0) -> None:
         """The arm at ``arm_q0`` (4 arm angles, the finger opening), actuated by torque only."""
         c = self.client
-        self.joints = list(A.ARM_JOINTS + A.FINGER_JOINTS)
-        for j, q in zip(A.ARM_JOINTS, arm_q0[:4]):
+        self.joints = list(arm.ARM_JOINTS + arm.FINGER_JOINTS)
+        for j, q in zip(arm.ARM_JOINTS, arm_q0[:4]):
             p.resetJointState(self.arm, j, float(q), physicsClientId=c)
-        for j in A.FINGER_JOINTS:
+        for j in arm.FINGER_JOINTS:
             p.resetJointState(self.arm, j, float(arm_q0[4]), physicsClientId=c)
         # Disable the default velocity motors so TORQUE_CONTROL is the only actuation.
         p.setJointMotorControlArray(self.arm, self.joints, p.VELOCITY_CONTROL, forces=[0.0] * 6,
@@ -145,14 +119,6 @@ class Scene:
     def step(self) -> None:
         p.stepSimulation(physicsClientId=self.client)
 
-    # -- state for operator / stages ---------------------------------------------------------------
-    def drawer_q(self) -> float:
-        return float(p.getJointState(self.cabinet, 0, physicsClientId=self.client)[0])
-
-    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        pos, orn = p.getBasePositionAndOrientation(self.object, physicsClientId=self.client)
-        return np.array(pos), np.array(orn)
-
     def _touching(self, a, b, link_a=None, link_b=None) -> bool:
         kw = {}
         if link_a is not None:
@@ -161,29 +127,9 @@ class Scene:
             kw["linkIndexB"] = link_b
         return len(p.getContactPoints(a, b, physicsClientId=self.client, **kw)) > 0
 
-    def snapshot(self) -> SimSnapshot:
-        g, q = self.geom, self.drawer_q()
-        pos, _ = self.object_pose()
-        vel, _ = p.getBaseVelocity(self.object, physicsClientId=self.client)
-        fingers = sum(self._touching(self.arm, self.object, link_a=j) for j in A.FINGER_JOINTS)
-        x0 = g.front_x - q
-        return SimSnapshot(
-            drawer_q=q,
-            object_pos=tuple(float(v) for v in pos),
-            object_speed=float(np.linalg.norm(vel)),
-            object_half_height=self.object_half_height,
-            finger_contacts=int(fingers),
-            touching_table=self._touching(self.object, self.table),
-            touching_drawer=self._touching(self.object, self.cabinet, link_b=0),
-            drawer_inner=(x0 + g.inner_x[0], x0 + g.inner_x[1], g.center_y - g.inner_half_y,
-                          g.center_y + g.inner_half_y, g.floor_z, g.wall_top_z),
-            opening_x_max=g.front_x,
-            table_z=0.0,
-        )
-
     # -- cameras ---------------------------------------------------------------------------------
     def _gripper_view(self):
-        st = p.getLinkState(self.arm, A.LINK5, computeForwardKinematics=True, physicsClientId=self.client)
+        st = p.getLinkState(self.arm, arm.LINK5, computeForwardKinematics=True, physicsClientId=self.client)
         pos, orn = np.array(st[4]), st[5]
         r = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
         eye = pos + r @ self._mount  # mount point in the link5 (wrist) frame
@@ -209,6 +155,7 @@ class Scene:
         if self._table_rgb is not None:
             rgb[depth >= 1.0 - 1e-7] = self._table_rgb
         return rgb
+
 
 
 def channel_limits() -> tuple[np.ndarray, np.ndarray]:

@@ -5,17 +5,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from dabi_exp.tasks.seam import TaskEnv
+from dabi_exp.source.sim.bilateral_loop import FollowerRollout, Observation
+from dabi_exp.source.sim.task_env import SimTaskEnv
 
-from .bilateral_loop import FollowerRollout, Observation
 from .miss_log import MissLog
-from .placement import Placement, in_demo_range
+from .placement import in_demo_range
 from .rig import SimRig
-from .scene import CAMERA_NAMES, channel_limits
+from .scene import CAMERA_NAMES
 from .stages import empty_stages, update_stages
 
 
-class PutInDrawerEnv(SimRig, TaskEnv):
+class PutInDrawerEnv(SimRig, SimTaskEnv):
     """``reset(object_name, seed)`` then ``step(leader_ref)`` once per camera period.
 
     Deterministic: the world is rebuilt on every reset, the placement (object, cabinet) and the
@@ -29,38 +29,21 @@ class PutInDrawerEnv(SimRig, TaskEnv):
     (blind replay).
     """
 
-    camera_names: tuple[str, ...] = CAMERA_NAMES
-    source_kinds = ("sim",)  # built from a sim source config (scene, rates, image size)
-
-    @property
-    def camera_hz(self) -> float:
-        return float(self.cfg.camera_hz)
+    placement_in_range = staticmethod(in_demo_range)
 
     # a TaskEnv: built with source_cfg= (and the evaluation's placement_range=) by the task
     def __init__(self, source_cfg, placement_range: float = 1.0, render: bool = True):
         super().__init__(source_cfg)
-        if not float(placement_range) > 0:
-            raise ValueError(f"eval.placement_range must be positive, got {placement_range}")
-        self.placement_range = float(placement_range)
-        self.render = bool(render)
+        self.init_rollout(placement_range, render)
         # eval.follower_force: false tracks the predicted position only (a diagnostic)
         self.force_channel = True
         self._miss_log: MissLog | None = None
-        self.joint_limits = channel_limits()  # (lower[5], upper[5]) of the angle channels
         self.stages = empty_stages()
         self.object_name: str | None = None
-        self.placement: Placement | None = None
-        self._follower: FollowerRollout | None = None
-
-    def placement_record(self) -> dict:
-        """This rollout's placement as evaluation records it per trial (world m, rad)."""
-        if self.placement is None:
-            raise RuntimeError("PutInDrawerEnv.placement_record called before reset")
-        return {**self.placement.as_meta(), "in_demo_range": in_demo_range(self.cfg.scene, self.placement)}
 
     # -- API -------------------------------------------------------------------------------------
     def reset(self, object_name: str, seed: int) -> Observation:
-        from dabi_exp.tasks.put_in_drawer.objects import check_object_names
+        from .objects import check_object_names
 
         check_object_names([object_name], "PutInDrawerEnv.reset")
         pl, _ = self.place_object(object_name, seed, range_scale=self.placement_range)
@@ -85,9 +68,3 @@ class PutInDrawerEnv(SimRig, TaskEnv):
     def trial_diagnostics(self, stages: dict[str, bool]) -> dict | None:
         """The trial's miss log (``results.json``: ``trials[].miss_log``): where it was lost, and why."""
         return self._miss_log.result(stages) if self._miss_log is not None else None
-
-    def __enter__(self) -> PutInDrawerEnv:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from dabi_exp.source.sim import arm
+from dabi_exp.source.sim import kinematics as K
+
 from . import assets as A
-from . import kinematics as K
 from .stages import SimSnapshot
 
 # s after the close command over which the grip force is averaged: the gripper's closing move
@@ -101,7 +103,7 @@ class MissLog:
                 self.open_index = i
         if self.first_touch is None and snap.finger_contacts > 0:
             left, right = (self.scene._touching(self.scene.arm, self.scene.object, link_a=j)
-                           for j in A.FINGER_JOINTS)
+                           for j in arm.FINGER_JOINTS)
             self.first_touch = ("both" if left and right else "finger_l" if left else "finger_r", i)
 
     def result(self, stages: dict[str, bool]) -> dict:

@@ -14,25 +14,7 @@ import math
 
 import numpy as np
 
-from . import kinematics as K
-
-PITCH_DOWN = math.pi / 2
-
-
-def ik_down(xyz, prev=None) -> np.ndarray:
-    """IK with the tool pointing down, tilting up by small steps where that is out of reach."""
-    for k in range(20):
-        try:
-            return K.inverse_kinematics(xyz, PITCH_DOWN - 0.04 * k)
-        except ValueError:
-            continue
-    raise ValueError(f"scripted operator: no IK solution near {np.round(xyz, 3)}")
-
-
-def min_jerk(s: float) -> float:
-    s = min(max(s, 0.0), 1.0)
-    return s * s * s * (10 - 15 * s + 6 * s * s)
-
+from dabi_exp.source.sim.motion import HandModel, ik_down, min_jerk
 
 # (name, nominal duration s). The planner method "_end_<name>" returns (xyz, gripper).
 PLAN: tuple[tuple[str, float], ...] = (
@@ -150,12 +132,7 @@ class ScriptedOperator:
             if miss is not None:
                 self.segments.append(("correct", i, CORRECTION_S * scale / self.speed, None, None))
         self.durations = [d for _, _, d, _, _ in self.segments]
-        om = np.asarray(op_cfg.hand_omega, dtype=float)
-        self.kp = hand_inertia * om**2
-        self.kd = hand_inertia * 2 * float(op_cfg.hand_zeta) * om
-        self.tremor_std = np.asarray(op_cfg.force_noise, dtype=float)
-        self.tremor = np.zeros(5)
-        self.tremor_a = float(op_cfg.tremor_cutoff) * dt
+        self.hand_model = HandModel(op_cfg, hand_inertia, dt)
         self.settle = float(op_cfg.settle)
         self.seg = -1
         self.seg_t0 = self.settle
@@ -263,9 +240,7 @@ class ScriptedOperator:
         th = self.target(t)
         om = (th - self.theta_prev) / self.dt
         self.theta_prev = th
-        self.tremor += self.tremor_a * (self.rng.normal(0, 1, 5) * self.tremor_std * math.sqrt(2 / self.tremor_a)
-                                        - self.tremor)
-        return self.kp * (th - theta_l) + self.kd * (om - omega_l) + self.tremor
+        return self.hand_model.torque(self.rng, th, om, theta_l, omega_l)
 
     def done(self, t: float) -> bool:
         return t >= self.duration

@@ -1,21 +1,49 @@
-"""Record the ``source=sim`` demonstrations into a dataset directory (docs/design.md §3 format)."""
+"""What every sim task's demo recorder shares: one recorded demonstration (:class:`DemoResult`),
+how well the pair tracked (:func:`tracking_error`, :func:`force_ratio`), the per-attempt demo seed
+and the recording loop that writes a dataset directory (docs/design.md §3 format) with retries."""
 
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from dabi_exp.formats.recording import CameraStream, Episode, save_episode, write_dataset_info
-from dabi_exp.tasks.put_in_drawer.objects import OBJECTS, STAGES
+from dabi_exp.formats.recording import save_episode, write_dataset_info
 
-from .config import as_cfg, check_source_cfg
-from .scene import CAMERA_NAMES
-from .teleop import DemoResult, Teleop
+from .arm_scene import CAMERA_NAMES
 
 log = logging.getLogger(__name__)
+
+
+@dataclass
+class DemoResult:
+    robot_t: np.ndarray
+    leader: np.ndarray  # float32[T, 15]
+    follower: np.ndarray  # float32[T, 15]
+    frame_t: dict[str, np.ndarray]  # name -> float64[F] timestamps (robot clock; per camera: jitter, drops)
+    frames: dict[str, np.ndarray]  # name -> uint8[F, H, W, 3] (empty dict when not rendered)
+    stages: dict[str, bool]
+    seed: int
+    object_name: str
+    info: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return all(self.stages.values())
+
+
+def tracking_error(leader: np.ndarray, follower: np.ndarray) -> float:
+    """Mean |θ_l − θ_f| over the 4 arm joints (rad)."""
+    return float(np.mean(np.abs(leader[:, :4] - follower[:, :4])))
+
+
+def force_ratio(leader: np.ndarray, follower: np.ndarray, channels=slice(0, 5)) -> float:
+    """‖τ_l + τ_f‖ / (‖τ_l‖ + ‖τ_f‖) over a demo (Frobenius norms); 0 = perfect action-reaction."""
+    tl, tf = leader[:, 10:15][:, channels], follower[:, 10:15][:, channels]
+    return float(np.linalg.norm(tl + tf) / (np.linalg.norm(tl) + np.linalg.norm(tf) + 1e-12))
 
 
 class SimRecordingError(RuntimeError):
@@ -26,23 +54,6 @@ def demo_seed(base_seed: int, object_index: int, demo_index: int, attempt: int) 
     """Seed of one demo attempt: a hash of (source.seed, object index, demo index, attempt)."""
     ss = np.random.SeedSequence([int(base_seed), int(object_index), int(demo_index), int(attempt)])
     return int(ss.generate_state(1, np.uint32)[0] & 0x7FFFFFFF)
-
-
-def to_episode(result: DemoResult, attempt: int, demo_index: int) -> Episode:
-    cams = {c: CameraStream(result.frame_t[c], result.frames[c]) for c in CAMERA_NAMES}
-    meta = {
-        "object": result.object_name,
-        "trained": OBJECTS[result.object_name].trained,
-        "source": "sim",
-        "seed": result.seed,
-        "stages": {s: bool(result.stages[s]) for s in STAGES},
-        "attempt": attempt,
-        "demo_index": demo_index,
-        "operator": "scripted",
-        "torque": "RFOB reaction-torque estimate (N m; gripper N), applied-to-surroundings sign",
-        **result.info,
-    }
-    return Episode(result.robot_t, result.leader, result.follower, cams, meta)
 
 
 def record_demo_dataset(rig, source_cfg, root: Path, task: str, catalogue, attempt_demo, what: str,
@@ -91,22 +102,3 @@ def record_demo_dataset(rig, source_cfg, root: Path, task: str, catalogue, attem
         bar.close()
         rig.close()
     return paths
-
-
-def record_sim_dataset(source_cfg, root: Path, progress: bool = True) -> list[Path]:
-    """Put-in-Drawer's recorder (``task.sim.recorder``): its scripted operator's demos of every
-    object, as :func:`record_demo_dataset` records them."""
-    source_cfg = as_cfg(source_cfg)
-    check_source_cfg(source_cfg)
-    rig = Teleop(source_cfg)
-
-    def attempt_demo(name: str, seed: int, demo_index: int, attempt: int):
-        result = rig.run(name, seed, render=True)
-        missed = None if result.success else \
-            f"missed stage '{next(s for s in STAGES if not result.stages[s])}'"
-        return to_episode(result, attempt, demo_index), missed
-
-    return record_demo_dataset(rig, source_cfg, root, "put_in_drawer", OBJECTS, attempt_demo, "sim demo", progress)
-
-
-record_sim_dataset.parallel_by_object = True  # built on record_demo_dataset: shares of objects merge exactly

@@ -3,43 +3,16 @@ four-channel bilateral control at the robot rate, cameras at the camera rate."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from .bilateral_loop import record_bilateral
+from dabi_exp.source.sim.bilateral_loop import record_bilateral
+from dabi_exp.source.sim.demos import DemoResult, force_ratio, tracking_error
+from dabi_exp.source.sim.motion import u64
+
 from .operator import ScriptedOperator
-from .rig import HOME_GRIP, HOME_XYZ, SimRig, u64
+from .rig import HOME_GRIP, HOME_XYZ, SimRig
 from .scene import CAMERA_NAMES
 from .stages import empty_stages, update_stages
-
-
-@dataclass
-class DemoResult:
-    robot_t: np.ndarray
-    leader: np.ndarray  # float32[T, 15]
-    follower: np.ndarray  # float32[T, 15]
-    frame_t: dict[str, np.ndarray]  # name -> float64[F] timestamps (robot clock; per camera: jitter, drops)
-    frames: dict[str, np.ndarray]  # name -> uint8[F, H, W, 3] (empty dict when not rendered)
-    stages: dict[str, bool]
-    seed: int
-    object_name: str
-    info: dict = field(default_factory=dict)
-
-    @property
-    def success(self) -> bool:
-        return all(self.stages.values())
-
-
-def tracking_error(leader: np.ndarray, follower: np.ndarray) -> float:
-    """Mean |θ_l − θ_f| over the 4 arm joints (rad)."""
-    return float(np.mean(np.abs(leader[:, :4] - follower[:, :4])))
-
-
-def force_ratio(leader: np.ndarray, follower: np.ndarray, channels=slice(0, 5)) -> float:
-    """‖τ_l + τ_f‖ / (‖τ_l‖ + ‖τ_f‖) over a demo (Frobenius norms); 0 = perfect action-reaction."""
-    tl, tf = leader[:, 10:15][:, channels], follower[:, 10:15][:, channels]
-    return float(np.linalg.norm(tl + tf) / (np.linalg.norm(tl) + np.linalg.norm(tf) + 1e-12))
 
 
 class Teleop(SimRig):

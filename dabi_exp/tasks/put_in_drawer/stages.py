@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dabi_exp.tasks.put_in_drawer.objects import STAGES
+from .objects import STAGES
 
 
 @dataclass(frozen=True)
