@@ -267,3 +267,33 @@ def test_noise_reads_window_off_slot_from_its_config():
     assert OmegaConf.to_container(noise)["off_slot"] == "${window.off_slot}"
     from dabi_exp.augment.noise import Noise
     assert Noise(off_slot="pair").off_slot == "pair"
+
+
+def test_a_users_augmenter_gets_the_window_check_against_the_sims_rates():
+    """The pipeline checks any augmenter's window at start (not only the built-in classes)."""
+    import numpy as np
+    import pytest
+    from omegaconf import OmegaConf
+
+    from dabi_exp.augment import Augmenter
+    from dabi_exp.augment.base import AugmentConfigError
+    from dabi_exp.run.pipeline import check_sim_window
+
+    class Wide(Augmenter):  # a user's: copies spread by the window parameters, like Forward
+        def plans(self, robot_t, frame_t):
+            return [np.zeros(len(frame_t), dtype=np.int64)]
+
+    class NoWindow(Augmenter):  # takes no window parameters: nothing to check
+        def __init__(self):
+            pass
+
+        def plans(self, robot_t, frame_t):
+            return [np.zeros(len(frame_t), dtype=np.int64)]
+
+    sim = OmegaConf.create({"robot_hz": 1000, "camera_hz": 100})
+    check_sim_window(Wide(copies=10, stride=1), sim)  # 10 samples per frame: fits
+    with pytest.raises(AugmentConfigError, match="window.stride=2 with window.copies=10"):
+        check_sim_window(Wide(copies=10, stride=2), sim)
+    with pytest.raises(AugmentConfigError, match="integer robot/camera ratio"):
+        check_sim_window(Wide(), OmegaConf.create({"robot_hz": 1000, "camera_hz": 30}))
+    check_sim_window(NoWindow(), sim)

@@ -129,7 +129,14 @@ class Augmenter(ABC):
 
     def check_ratio(self, ratio: float) -> None:
         """Check the window against a ratio known before any data is read (e.g. the sim's
-        ``robot_hz / camera_hz``), so a bad ``window.*`` fails when the app starts."""
+        ``robot_hz / camera_hz``), so a bad ``window.*`` fails when the app starts.
+
+        The pipeline calls this for every augmenter, a user's too, on a sim source with
+        ``window.ratio: auto``: one that took the window parameters (``Augmenter.__init__``) gets
+        the integer-ratio check (``needs_integer_ratio``) and the window-span check; one that did
+        not has no window to check here (override this for a check of your own)."""
+        if not hasattr(self, "stride"):  # Augmenter.__init__ never ran: no window parameters
+            return
         if self.needs_integer_ratio:
             ratio = self._integer_ratio(ratio, "the configured robot/camera rates")
         self.check_window_span(self.stride * (self.n_copies(ratio) - 1), ratio)

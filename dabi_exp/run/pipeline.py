@@ -35,11 +35,9 @@ def build_augmenter(augment_cfg: DictConfig) -> Augmenter:
 
 
 def check_sim_window(augmenter: Augmenter, source_cfg: DictConfig) -> None:
-    """The sim's rates are known up front: check the built-in methods' window against them."""
-    from dabi_exp.augment import IndexWindowAugmenter, Nearest
-
-    if isinstance(augmenter, (IndexWindowAugmenter, Nearest)):
-        augmenter.check_ratio(float(source_cfg.robot_hz) / float(source_cfg.camera_hz))
+    """The sim's rates are known up front: check any augmenter's window against them (the
+    augmenter contract: :meth:`Augmenter.check_ratio`, the built-in methods' and a user's alike)."""
+    augmenter.check_ratio(float(source_cfg.robot_hz) / float(source_cfg.camera_hz))
 
 
 @dataclass(frozen=True)
