@@ -232,6 +232,7 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
             root = prepare_recordings(cfg.source, cache or (tmp / "cache"), progress=False)
         run_dir = tmp / "run"
         run_dir.mkdir()
+        from dabi_exp.policy import training as training_mod
         from dabi_exp.policy.training import train_policy
 
         with CLOCK.section("train.setup"):
@@ -248,11 +249,18 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
             else:
                 with open_dict(cfg):
                     cfg.data.num_workers = 0
-                dm = build_datamodule(cfg, parse_run(cfg), episodes)
+                import inspect
+
+                # (plan, episodes) since the data settings joined the plan; (cfg, plan, episodes) before
+                takes_cfg = len(inspect.signature(build_datamodule).parameters) == 3
+                dm = build_datamodule(cfg, parse_run(cfg), episodes) if takes_cfg else \
+                    build_datamodule(parse_run(cfg), episodes)
             dm.setup()
         TRAINING[0] = True
         with CLOCK.section("train.other"):
-            ckpt = train_policy(cfg, dm, run_dir)
+            # a TrainingPlan where the revision has one (train_policy takes only a plan now)
+            plan = training_mod.TrainingPlan.from_cfg(cfg) if hasattr(training_mod, "TrainingPlan") else cfg
+            ckpt = train_policy(plan, dm, run_dir)
         TRAINING[0] = False
         from dabi_exp.evaluation.evaluator import evaluate_checkpoint
 

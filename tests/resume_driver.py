@@ -30,6 +30,7 @@ def main(run_dir: str, max_steps: str, every: str, n_val: str) -> None:
     torch.set_num_threads(1)  # the thread count is part of "the same command"
     from dabi_exp.util import preemption
     from dabi_exp.policy import train_policy
+    from dabi_exp.policy.training import TrainingPlan
     from dabi_exp.policy.metrics_logger import MetricsCSVLogger
 
     log_metrics = MetricsCSVLogger.log_metrics
@@ -41,7 +42,7 @@ def main(run_dir: str, max_steps: str, every: str, n_val: str) -> None:
     MetricsCSVLogger.log_metrics = tell
     preemption.install()  # as the apps do (train.py, job_process.py)
     try:
-        train_policy(job_cfg(int(max_steps), int(every)), job_data(int(n_val)), Path(run_dir), resume=True)
+        train_policy(TrainingPlan.from_cfg(job_cfg(int(max_steps), int(every))), job_data(int(n_val)), Path(run_dir), resume=True)
     except preemption.Preempted as e:
         print(e, flush=True)
         sys.exit(preemption.REQUEUE_EXIT)

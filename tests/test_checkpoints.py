@@ -11,6 +11,7 @@ import time
 import pytest
 import torch
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.policy import load_policy, train_policy
 from dabi_exp.policy.checkpoints import (
     TMP_PREFIX,
@@ -43,14 +44,14 @@ def test_a_failed_save_keeps_the_old_file_and_leaves_no_temp(tmp_path, monkeypat
 
 def test_torn_last_ckpt_resumes_from_the_newest_intact_one(tmp_path, caplog):
     run = tmp_path / "run"
-    train_policy(make_cfg(max_steps=6), SyntheticDataModule(), run)  # val every 3 -> best-*.ckpt
+    train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=6)), SyntheticDataModule(), run)  # val every 3 -> best-*.ckpt
     ckpts = run / "checkpoints"
     best = sorted(ckpts.glob("best-*.ckpt"))
     assert best and checkpoint_problem(best[0]) is None
     (ckpts / "last.ckpt").write_bytes(b"")  # what a kill during a cross-FS copy leaves
     (ckpts / f"{TMP_PREFIX}last.ckpt.x.tmp").write_bytes(b"half")  # an interrupted save's temp
     with caplog.at_level(logging.WARNING):
-        last = train_policy(make_cfg(max_steps=9), SyntheticDataModule(), run, resume=True)
+        last = train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=9)), SyntheticDataModule(), run, resume=True)
     assert "last.ckpt: empty file (0 bytes)" in caplog.text
     assert f"resuming from the newest intact checkpoint {best[-1]}" in caplog.text
     assert torch.load(last, weights_only=True)["global_step"] == 9

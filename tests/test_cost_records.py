@@ -6,6 +6,7 @@ import json
 
 import torch
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.policy import train_policy
 from dabi_exp.policy.synthetic import SyntheticDataModule
 from dabi_exp.util.provenance import provenance
@@ -31,13 +32,13 @@ def test_cost_clock_counts_cpu_and_adds_the_prior():
 
 
 def test_training_json_records_cpu_and_a_resume_adds_to_it(tmp_path):
-    train_policy(make_cfg(max_steps=4), SyntheticDataModule(n_val=0), tmp_path)
+    train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=4)), SyntheticDataModule(n_val=0), tmp_path)
     first = json.loads((tmp_path / "training.json").read_text())
     assert first["cpu_seconds"] > 0 and first["wall_seconds"] > 0
     ckpt = torch.load(tmp_path / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=False)
     carried = next(v for k, v in ckpt["callbacks"].items() if "TrainingCostCallback" in k)
     assert carried["cpu_seconds"] > 0
-    train_policy(make_cfg(max_steps=7), SyntheticDataModule(n_val=0), tmp_path, resume=True)
+    train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=7)), SyntheticDataModule(n_val=0), tmp_path, resume=True)
     second = json.loads((tmp_path / "training.json").read_text())
     # the resumed job's record covers the first attempt (up to its checkpoint) and its own work
     assert second["cpu_seconds"] > carried["cpu_seconds"]
@@ -47,7 +48,7 @@ def test_training_json_records_cpu_and_a_resume_adds_to_it(tmp_path):
 def test_results_json_records_the_evaluations_cpu(tmp_path):
     from dabi_exp.evaluation import evaluator
 
-    ckpt = train_policy(make_cfg(max_steps=2), SyntheticDataModule(image_shape=(16, 16), n_val=0), tmp_path / "run")
+    ckpt = train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=2)), SyntheticDataModule(image_shape=(16, 16), n_val=0), tmp_path / "run")
     results = evaluator.evaluate_checkpoint(ckpt, {}, EVAL, tmp_path / "eval", method="m", seed=0, task=_task())
     timing = results["timing"]
     assert timing["cpu_seconds"] > 0 and timing["trials_resumed"] == 0

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.evaluation import evaluator
 from dabi_exp.policy import train_policy
 from dabi_exp.policy.synthetic import SyntheticDataModule
@@ -54,7 +55,7 @@ class SeededReach(TaskEnv):
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
     run = tmp_path_factory.mktemp("run")
-    return train_policy(make_cfg(max_steps=2), SyntheticDataModule(image_shape=(16, 16), n_val=0), run)
+    return train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=2)), SyntheticDataModule(image_shape=(16, 16), n_val=0), run)
 
 
 def _task():

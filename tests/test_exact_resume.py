@@ -20,6 +20,7 @@ import pytest
 import torch
 from resume_driver import job_cfg, job_data
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.formats.results import without_wall_clock
 from dabi_exp.policy import checkpoints as ckpt_module
 from dabi_exp.policy import train_policy
@@ -70,7 +71,7 @@ def test_resume_from_every_published_checkpoint_is_bit_exact(tmp_path, monkeypat
     monkeypatch.setattr(ckpt_module, "publish", snapshot)
     # 5 batches an epoch, last.ckpt every 4 steps and at each validation (every 6): saves at batch
     # ends, at validation ends and across epoch boundaries
-    train_policy(job_cfg(16, 4), job_data(n_val), run)
+    train_policy(TrainingPlan.from_cfg(job_cfg(16, 4)), job_data(n_val), run)
     monkeypatch.setattr(ckpt_module, "publish", publish)
     want = outcome(run)
     steps = [torch.load(s / "checkpoints" / "last.ckpt", weights_only=True)["global_step"] for s in snaps]
@@ -78,7 +79,7 @@ def test_resume_from_every_published_checkpoint_is_bit_exact(tmp_path, monkeypat
     for snap, step in zip(snaps[:-1], steps):  # the last is the finished job
         shutil.rmtree(run)
         shutil.copytree(snap, run)  # same path: ModelCheckpoint's state names its dir
-        train_policy(job_cfg(16, 4), job_data(n_val), run, resume=True)
+        train_policy(TrainingPlan.from_cfg(job_cfg(16, 4)), job_data(n_val), run, resume=True)
         assert_same(outcome(run), want, f"resumed from step {step}")
 
 
@@ -114,7 +115,7 @@ def _kill_test(tmp_path, kills: int, max_steps: int, seed: int | None = None) ->
     seed = seed if seed is not None else random.SystemRandom().randrange(1 << 30)
     rng = random.Random(seed)
     ref = tmp_path / "ref"
-    train_policy(job_cfg(max_steps, 3), job_data(4), ref)
+    train_policy(TrainingPlan.from_cfg(job_cfg(max_steps, 3)), job_data(4), ref)
     run = tmp_path / "killed"
     landed = run_with_kills(run, [str(max_steps), "3", "4"], kills, rng)
     assert landed >= min(2, kills), f"kill seed {seed}: only {landed} kills landed before the job finished"
@@ -148,7 +149,7 @@ def test_validation_follows_agrees_with_lightning(tmp_path, monkeypatch):
             seen.append(trainer.global_step)
 
     monkeypatch.setattr(pl.Trainer, "__init__", _with_callback(pl.Trainer.__init__, Spy()))
-    train_policy(job_cfg(13, 4, val_every=5), job_data(4), tmp_path)
+    train_policy(TrainingPlan.from_cfg(job_cfg(13, 4, val_every=5)), job_data(4), tmp_path)
     assert seen == [5, 10]
     assert [s for s, follows in predicted if follows] == seen
 

@@ -12,6 +12,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf, open_dict
 from test_policy_training import make_cfg
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.deploy.server_process import ServerProcess
 from dabi_exp.evaluation import evaluator
 from dabi_exp.evaluation.hil import ServerLost
@@ -39,7 +40,7 @@ def checkpoint(tmp_path_factory, cfg):
     ds = data.train_dataset  # its targets scaled into the sim's joint range, so trials run their time
     ds.state, ds.actions = 0.01 * (ds.state - 5.0), 0.01 * (ds.actions - 5.0)
     data.stats = ds.normalization_stats()
-    return train_policy(make_cfg(max_steps=2), data, tmp_path_factory.mktemp("run"))
+    return train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=2)), data, tmp_path_factory.mktemp("run"))
 
 
 @pytest.fixture

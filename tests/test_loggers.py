@@ -6,6 +6,7 @@ import importlib.util
 import pytest
 import torch
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.policy import train_policy
 from dabi_exp.policy.loggers import build_loggers
 from dabi_exp.policy.synthetic import SyntheticDataModule
@@ -24,7 +25,7 @@ def test_tensorboard_logs_the_same_losses_as_metrics_csv(tmp_path):
 
     cfg = make_cfg(max_steps=6)
     cfg.logger = ["csv", "tensorboard"]
-    train_policy(cfg, SyntheticDataModule(), tmp_path)
+    train_policy(TrainingPlan.from_cfg(cfg), SyntheticDataModule(), tmp_path)
     with (tmp_path / "metrics.csv").open() as fh:
         rows = [r for r in csv.DictReader(fh) if r.get("train/loss")]
     events = list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))

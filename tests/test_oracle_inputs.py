@@ -11,6 +11,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf, open_dict
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.augment import Downsample
 from dabi_exp.data import DabiDataModule
 from dabi_exp.data.augmented_dataset import AugmentedDataset
@@ -183,7 +184,7 @@ def trained(tmp_path_factory):
     """A tiny oracle policy trained a few steps on the real data module; its checkpoint."""
     dm = DabiDataModule(_episodes(), Downsample(ratio=10), chunk_size=5, batch_size=4, val_fraction=0.34,
                         oracle_keys=KEYS)
-    last = train_policy(_trainer_cfg(), dm, tmp_path_factory.mktemp("oracle_run"))
+    last = train_policy(TrainingPlan.from_cfg(_trainer_cfg()), dm, tmp_path_factory.mktemp("oracle_run"))
     return last, dm
 
 

@@ -7,6 +7,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.util.config_dir import CONF_DIR, compose_config
 from dabi_exp.policy import BiActLightningModule, load_policy, train_policy
 from dabi_exp.policy.synthetic import SyntheticChunkDataset, SyntheticDataModule
@@ -61,7 +62,7 @@ def test_tiny_model_overfits_small_dataset():
 
 def test_train_policy_writes_contract_files(tmp_path):
     (tmp_path / "config_resolved.yaml").write_text("x: 1\n")  # the app writes this first
-    last = train_policy(make_cfg(max_steps=6), SyntheticDataModule(), tmp_path)
+    last = train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=6)), SyntheticDataModule(), tmp_path)
     assert last == tmp_path / "checkpoints" / "last.ckpt" and last.is_file()
     assert list((tmp_path / "checkpoints").glob("best-*.ckpt"))  # val set -> best by val/loss
     assert (tmp_path / "config_resolved.yaml").read_text() == "x: 1\n"
@@ -76,10 +77,10 @@ def test_train_policy_writes_contract_files(tmp_path):
 
 def test_train_policy_without_val_set_and_resume(tmp_path):
     dm = SyntheticDataModule(n_val=0)
-    last = train_policy(make_cfg(max_steps=4), dm, tmp_path)
+    last = train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=4)), dm, tmp_path)
     assert not list((tmp_path / "checkpoints").glob("best-*.ckpt"))
     rows_before = (tmp_path / "metrics.csv").read_text().splitlines()
-    last = train_policy(make_cfg(max_steps=7), SyntheticDataModule(n_val=0), tmp_path, resume=True)
+    last = train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=7)), SyntheticDataModule(n_val=0), tmp_path, resume=True)
     assert torch.load(last, map_location="cpu", weights_only=False)["global_step"] == 7
     rows_after = (tmp_path / "metrics.csv").read_text().splitlines()
     assert rows_after[: len(rows_before)] == rows_before and len(rows_after) > len(rows_before)
@@ -88,14 +89,14 @@ def test_train_policy_without_val_set_and_resume(tmp_path):
 
 
 def test_training_is_deterministic_for_a_seed(tmp_path):
-    a = torch.load(train_policy(make_cfg(seed=5), SyntheticDataModule(), tmp_path / "a"),
+    a = torch.load(train_policy(TrainingPlan.from_cfg(make_cfg(seed=5)), SyntheticDataModule(), tmp_path / "a"),
                    map_location="cpu", weights_only=False)["state_dict"]
-    b = torch.load(train_policy(make_cfg(seed=5), SyntheticDataModule(), tmp_path / "b"),
+    b = torch.load(train_policy(TrainingPlan.from_cfg(make_cfg(seed=5)), SyntheticDataModule(), tmp_path / "b"),
                    map_location="cpu", weights_only=False)["state_dict"]
     assert a.keys() == b.keys()
     for key in a:
         assert torch.equal(a[key], b[key]), key
-    c = torch.load(train_policy(make_cfg(seed=6), SyntheticDataModule(), tmp_path / "c"),
+    c = torch.load(train_policy(TrainingPlan.from_cfg(make_cfg(seed=6)), SyntheticDataModule(), tmp_path / "c"),
                    map_location="cpu", weights_only=False)["state_dict"]
     assert not torch.equal(a["model.action_head.weight"], c["model.action_head.weight"])
 
@@ -129,14 +130,14 @@ def test_checkpoint_round_trip_identical_predictions(tmp_path):
 ])
 def test_trainer_config_validation(tmp_path, override, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
-        train_policy(make_cfg(**override), SyntheticDataModule(), tmp_path)
+        train_policy(TrainingPlan.from_cfg(make_cfg(**override)), SyntheticDataModule(), tmp_path)
 
 
 def test_bad_model_config_fails_before_training(tmp_path):
     cfg = make_cfg()
     cfg.model.backbone.name = "resnet50"
     with pytest.raises(ValueError, match=r"model\.backbone\.name"):
-        train_policy(cfg, SyntheticDataModule(), tmp_path)
+        train_policy(TrainingPlan.from_cfg(cfg), SyntheticDataModule(), tmp_path)
     assert not (tmp_path / "checkpoints").exists()
 
 
@@ -147,7 +148,7 @@ def test_train_policy_on_the_real_datamodule(tmp_path):
 
     episodes = [synthetic_episode(duration=0.3, image_shape=(24, 32), seed=i) for i in range(3)]
     dm = DabiDataModule(episodes, Dabi(), chunk_size=TINY["chunk_size"], batch_size=4, val_fraction=0.34)
-    last = train_policy(make_cfg(max_steps=4), dm, tmp_path)
+    last = train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=4)), dm, tmp_path)
     policy = load_policy(last)
     assert policy.camera_names == ["overhead", "gripper"] and policy.image_shape == (24, 32)
     item = dm.val_dataset[0]
@@ -156,7 +157,7 @@ def test_train_policy_on_the_real_datamodule(tmp_path):
 
 
 def test_bf16_mixed_precision_trains_on_cpu(tmp_path):
-    last = train_policy(make_cfg(max_steps=2, precision="bf16-mixed", deterministic=False),
+    last = train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=2, precision="bf16-mixed", deterministic=False)),
                         SyntheticDataModule(n_val=0), tmp_path)
     sd = torch.load(last, map_location="cpu", weights_only=False)["state_dict"]
     assert sd["model.action_head.weight"].dtype == torch.float32  # weights stay fp32 (autocast only)

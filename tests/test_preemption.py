@@ -10,6 +10,7 @@ import time
 import pytest
 import torch
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.util.preemption import REQUEUE_EXIT
 from dabi_exp.policy import train_policy
 from resume_driver import job_cfg, job_data
@@ -38,7 +39,7 @@ def _signalled_run(run, sig, after_rows, timeout=300):
 def test_a_signal_checkpoints_exits_for_requeue_and_the_rerun_resumes_exactly(tmp_path):
     ref = tmp_path / "ref"
     # checkpoint cadence 50 > max_steps: only the signals (and validations) write last.ckpt
-    train_policy(job_cfg(24, 50), job_data(4), ref)
+    train_policy(TrainingPlan.from_cfg(job_cfg(24, 50)), job_data(4), ref)
     run = tmp_path / "job"
     for sig, after in ((signal.SIGUSR1, 3), (signal.SIGTERM, 5)):
         code, out, err, step, took = _signalled_run(run, sig, after)

@@ -7,6 +7,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.augment import Dabi, Downsample
 from dabi_exp.data import DabiDataModule
 from dabi_exp.data.sampling import EpisodicSampler, steps_per_epoch
@@ -130,7 +131,7 @@ def test_budget_keys_are_checked_and_not_passed_to_lightning():
 def test_epochs_budget_gives_each_method_its_own_steps(tmp_path, five_demos, augmenter, steps):
     # 80/20 over copies: downsample trains 4 copies (1 step/epoch), DABI 40 (5 steps/epoch)
     cfg = make_cfg(trainer_cfg(budget="epochs", epochs=3))
-    last = train_policy(cfg, dm_for(five_demos, augmenter), tmp_path)
+    last = train_policy(TrainingPlan.from_cfg(cfg), dm_for(five_demos, augmenter), tmp_path)
     assert torch.load(last, map_location="cpu", weights_only=False)["global_step"] == steps
     record = read_training_record(tmp_path)
     assert record["optimizer_steps"] == steps and record["epochs_run"] == 3
@@ -141,7 +142,7 @@ def test_epochs_budget_gives_each_method_its_own_steps(tmp_path, five_demos, aug
 def test_steps_budget_is_equal_across_methods(tmp_path, five_demos):
     for aug in (Downsample(), Dabi()):
         run = tmp_path / type(aug).__name__
-        train_policy(make_cfg(trainer_cfg(max_steps=4)), dm_for(five_demos, aug, sampling="frames"), run)
+        train_policy(TrainingPlan.from_cfg(make_cfg(trainer_cfg(max_steps=4))), dm_for(five_demos, aug, sampling="frames"), run)
         record = read_training_record(run)
         assert record["optimizer_steps"] == 4
         assert record["epochs_run"] == math.ceil(4 / record["budget"]["steps_per_epoch"])
@@ -151,7 +152,7 @@ def test_off_slot_pair_records_its_count_even_when_it_is_zero(tmp_path, five_dem
     # a clean stream paired with window.off_slot=pair puts no frame off its slot: the record says 0
     # (the control of the timing study), while the default rule records nothing
     for name, aug in (("pair", Dabi(off_slot="pair")), ("refuse", Dabi())):
-        train_policy(make_cfg(trainer_cfg(max_steps=2)), dm_for(five_demos, aug, sampling="frames"),
+        train_policy(TrainingPlan.from_cfg(make_cfg(trainer_cfg(max_steps=2))), dm_for(five_demos, aug, sampling="frames"),
                      tmp_path / name)
     paired = read_training_record(tmp_path / "pair")["off_slot_frames"]
     assert paired["frames"] == 0 and paired["of"] > 0
@@ -183,7 +184,7 @@ def test_warmup_cosine_factors():
 def test_schedule_and_ema_in_training(tmp_path, five_demos):
     sched = {"name": "warmup_cosine", "warmup_steps": 2, "min_lr_ratio": 0.0, "ema_decay": 0.5}
     cfg = make_cfg(trainer_cfg(max_steps=6, val_check_interval=None), schedule=sched, curve_steps=[3])
-    last = train_policy(cfg, dm_for(five_demos, Dabi(), sampling="frames", val_fraction=0.0), tmp_path)
+    last = train_policy(TrainingPlan.from_cfg(cfg), dm_for(five_demos, Dabi(), sampling="frames", val_fraction=0.0), tmp_path)
     # EMA: a checkpoint's weights are the average, the raw weights are kept beside them; at the end
     # the average becomes the model (last.ckpt holds it as both)
     key = "model.action_head.weight"
@@ -199,7 +200,7 @@ def test_schedule_and_ema_in_training(tmp_path, five_demos):
 def test_checkpoint_rules_are_kept_and_selected(tmp_path, five_demos):
     cfg = make_cfg(trainer_cfg(max_steps=6, check_val_every_n_epoch=None, val_check_interval=2),
                    checkpoint="best_val", curve_steps=[2, 4, 6, 50])
-    train_policy(cfg, dm_for(five_demos, Dabi(), sampling="frames"), tmp_path)
+    train_policy(TrainingPlan.from_cfg(cfg), dm_for(five_demos, Dabi(), sampling="frames"), tmp_path)
     record = read_training_record(tmp_path)
     assert {"last", "best_val", "step_2", "step_4", "step_6"} <= set(record["checkpoints"])
     assert record["checkpoints"]["best_val"]["step"] in (2, 4, 6)
@@ -218,8 +219,8 @@ def test_checkpoint_rule_errors(tmp_path, five_demos):
     with pytest.raises(ValueError, match="eval.checkpoint"):
         parse_rule("best")
     with pytest.raises(ValueError, match="eval.checkpoint=best_val needs a validation set"):
-        train_policy(make_cfg(trainer_cfg(), checkpoint="best_val"),
+        train_policy(TrainingPlan.from_cfg(make_cfg(trainer_cfg(), checkpoint="best_val")),
                      dm_for(five_demos, Dabi(), val_fraction=0.0), tmp_path)
     with pytest.raises(ValueError, match="eval.checkpoint=99: the budget stops at 5"):
-        train_policy(make_cfg(trainer_cfg(), checkpoint=99), dm_for(five_demos, Dabi()), tmp_path)
+        train_policy(TrainingPlan.from_cfg(make_cfg(trainer_cfg(), checkpoint=99)), dm_for(five_demos, Dabi()), tmp_path)
     assert not (tmp_path / "checkpoints" / "last.ckpt").exists()

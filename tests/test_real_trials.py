@@ -10,6 +10,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf, open_dict
 
+from dabi_exp.policy.training import TrainingPlan
 from dabi_exp.evaluation.real_trials import (
     SheetError,
     parse_outcome,
@@ -135,7 +136,7 @@ def run_dir(tmp_path_factory, smoke_cfg):
     ds = data.train_dataset  # targets inside the sim's joint range, so the sim trials run their time
     ds.state, ds.actions = 0.01 * (ds.state - 5.0), 0.01 * (ds.actions - 5.0)
     data.stats = ds.normalization_stats()
-    train_policy(make_cfg(max_steps=2), data, run)
+    train_policy(TrainingPlan.from_cfg(make_cfg(max_steps=2)), data, run)
     OmegaConf.save(OmegaConf.create({"method": "dabi", "seed": 0, "task": smoke_cfg.task,
                                      "source": smoke_cfg.source, "eval": smoke_cfg.eval}), run / "config_resolved.yaml")
     return run

@@ -88,14 +88,23 @@ class EvaluationPlan:
 
     @classmethod
     def from_cfg(cls, cfg: DictConfig, task: Task | None = None,
-                 protocol: TrainingProtocol | None = None) -> EvaluationPlan:
+                 protocol: TrainingProtocol | None = None, split: str | None = None) -> EvaluationPlan:
+        """``task``, ``protocol`` and ``split`` (``data.split``): as the pipeline parsed them already;
+        None parses them from ``cfg``."""
         from dabi_exp.tasks.seam import Task, env_source_cfg
 
         # eval.env_source is read only when the job evaluates (eval.enabled=false ignores it)
-        env_source = env_source_cfg(cfg.source, cfg.eval) if cfg.eval.get("enabled", True) else cfg.source
-        return cls(task=task or Task.from_cfg(cfg.task), env_source=env_source,
+        evaluates = bool(cfg.eval.get("enabled", True))
+        env_source = env_source_cfg(cfg.source, cfg.eval) if evaluates else cfg.source
+        task = task or Task.from_cfg(cfg.task)
+        if evaluates and task.env is not None:  # checked here, once: evaluate_run trusts the plan
+            from dabi_exp.evaluation.evaluator import check_eval_cfg
+
+            check_eval_cfg(cfg.eval, task)
+        return cls(task=task, env_source=env_source,
                    eval=cfg.eval, method=_method_of(cfg), seed=int(cfg.get("seed", 0)),
-                   split=str(cfg.data.get("split", "episodes")), protocol=protocol or TrainingProtocol.from_cfg(cfg))
+                   split=split if split is not None else str(cfg.data.get("split", "episodes")),
+                   protocol=protocol or TrainingProtocol.from_cfg(cfg))
 
 
 def _method_of(cfg: DictConfig) -> str | None:
@@ -105,13 +114,13 @@ def _method_of(cfg: DictConfig) -> str | None:
     return None if method is None else str(method)
 
 
-def evaluate_run(plan: EvaluationPlan | DictConfig, run_dir: str | Path) -> dict:
+def evaluate_run(plan: EvaluationPlan, run_dir: str | Path) -> dict:
     """Roll out the primary and the curve checkpoints of ``run_dir``; returns the primary results.
-    ``plan``: an :class:`EvaluationPlan`, or a whole job config, parsed here."""
-    from dabi_exp.evaluation.evaluator import evaluate_checkpoint
+    ``plan``: an :class:`EvaluationPlan`, the job's config parsed once (``EvaluationPlan.from_cfg``)."""
+    from dabi_exp.evaluation.evaluator import evaluate_checked_checkpoint
 
     if not isinstance(plan, EvaluationPlan):
-        plan = EvaluationPlan.from_cfg(plan)
+        raise TypeError(f"evaluate_run takes an EvaluationPlan (EvaluationPlan.from_cfg(cfg)), got {type(plan).__name__}")
     if plan.method is None:
         raise ValueError("method: unresolved (it is the augment choice, ${hydra:runtime.choices.augment}, "
                          "known only inside a Hydra app); set method=NAME")
@@ -123,8 +132,8 @@ def evaluate_run(plan: EvaluationPlan | DictConfig, run_dir: str | Path) -> dict
 
     def run(selected: Selected, out_dir: Path, is_curve: bool) -> dict:
         log.info("Evaluating %s checkpoint at step %d: %s", selected.rule, selected.step, selected.path)
-        results = evaluate_checkpoint(selected.path, plan.env_source, plan.eval, out_dir,
-                                      method=plan.method, seed=plan.seed, task=plan.task)
+        results = evaluate_checked_checkpoint(selected.path, plan.env_source, plan.eval, out_dir,
+                                              method=plan.method, seed=plan.seed, task=plan.task)
         results.update(protocol_fields(record, selected, is_curve, split))
         write_results(results, out_dir / "results.json")
         return results

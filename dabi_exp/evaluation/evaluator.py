@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -111,15 +112,23 @@ def make_executor(eval_cfg: DictConfig, chunk_size: int):
 
 def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig,
                         out_dir: str | Path, method: str, seed: int, task: Task | None = None) -> dict:
-    """Run every rollout in the task's env (default: Put-in-Drawer) built with ``source_cfg`` and
-    write ``out_dir/results.json``; returns the results dict. The checkpoint's SHA-256 sidecar is
-    checked first (ValueError naming a corrupt file), and finished trials of an interrupted
-    evaluation of the same checkpoint and settings are reused (``trial_journal.py``)."""
+    """Run every rollout in the task's env (default: the config's default task) built with
+    ``source_cfg`` and write ``out_dir/results.json``; returns the results dict. ``eval_cfg`` is
+    checked first, then the checkpoint's SHA-256 sidecar (ValueError naming a corrupt file), and
+    finished trials of an interrupted evaluation of the same checkpoint and settings are reused
+    (``trial_journal.py``)."""
+    task = task or default_task()
+    check_eval_cfg(eval_cfg, task)
+    return evaluate_checked_checkpoint(checkpoint, source_cfg, eval_cfg, out_dir, method, seed, task)
+
+
+def evaluate_checked_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig,
+                                out_dir: str | Path, method: str, seed: int, task: Task) -> dict:
+    """:func:`evaluate_checkpoint` for an ``eval_cfg`` already checked against ``task`` (an
+    :class:`~dabi_exp.evaluation.checkpoints.EvaluationPlan` is checked when it is parsed)."""
     from dabi_exp.policy.checkpoints import sha256_of, verify_checksum
     from dabi_exp.policy.inference import load_policy
 
-    task = task or default_task()
-    check_eval_cfg(eval_cfg, task)
     if eval_cfg.get("via_server"):  # the policy in a server process, the sim as the robot (hil.py)
         from dabi_exp.evaluation.hil import evaluate_via_server
 
@@ -129,8 +138,8 @@ def evaluate_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
         if corrupt:
             raise ValueError(f"{checkpoint}: {corrupt}; not evaluated (retrain, or restore the file)")
     policy = load_policy(checkpoint, device=str(eval_cfg.get("device", "cpu")))
-    return evaluate_policy(policy, source_cfg, eval_cfg, out_dir, method, seed, checkpoint=str(checkpoint),
-                           task=task, weights_id=sha256_of(checkpoint))
+    return run_evaluation(policy, source_cfg, eval_cfg, out_dir, method, seed, checkpoint=str(checkpoint),
+                          task=task, weights_id=sha256_of(checkpoint))
 
 
 def eval_envs(eval_cfg: DictConfig) -> int:
@@ -143,160 +152,236 @@ def evaluate_policy(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_di
                     method: str, seed: int, checkpoint: str = "the policy", task: Task | None = None,
                     weights_id: str | None = None, trial_runner=None) -> dict:
     """:func:`evaluate_checkpoint` for a loaded policy (``policy(images, state)`` and, for
-    ``eval.envs`` > 1, ``policy.predict_batch(images, states)``). ``weights_id`` (the checkpoint's
-    SHA-256) names the weights: with it, each finished trial is journaled as it ends and a rerun
-    rolls out only the trials the journal lacks; without it every trial runs. ``trial_runner``
-    (default :func:`run_trial`, same arguments) runs one trial: ``eval.via_server`` passes its own."""
-    from dabi_exp.util import preemption
-    from dabi_exp.evaluation.lockstep import run_lockstep
-    from dabi_exp.util.provenance import provenance
-    from dabi_exp.util.cpu_clock import CostClock
-
-    clock = CostClock().start()
+    ``eval.envs`` > 1, ``policy.predict_batch(images, states)``): ``eval_cfg`` is checked, then
+    :func:`run_evaluation` rolls it out."""
     task = task or default_task()
     check_eval_cfg(eval_cfg, task)
+    return run_evaluation(policy, source_cfg, eval_cfg, out_dir, method, seed, checkpoint=checkpoint,
+                          task=task, weights_id=weights_id, trial_runner=trial_runner)
+
+
+@dataclass
+class _Evaluation:
+    """One evaluation once it is set up: its envs and trials, the journal of trials already
+    finished, and the results fields known before any trial runs."""
+
+    policy: object
+    task: Task
+    source_cfg: DictConfig
+    eval_cfg: DictConfig
+    out_dir: Path
+    method: str
+    checkpoint: str
+    envs: list
+    camera_hz: float
+    max_steps: int
+    stall_steps: int | None
+    video_trials: set
+    plan: list  # EvalTrial, object-major, the same for every method and seed
+    specs: list[dict]  # one per trial: object, trial, seed, placement
+    objects: list[str]  # the objects that have trials, in order
+    oracle_inputs: tuple
+    results: dict
+    journal: object | None
+    finished: dict[int, dict]  # trials reused from the journal, by index
+    entries: dict[int, dict] = field(default_factory=dict)  # every finished trial, by index
+    batch_rows: int = 1
+
+    @property
+    def todo(self) -> list[int]:
+        return [i for i in range(len(self.specs)) if i not in self.finished]
+
+    def make_executor(self):
+        return make_executor(self.eval_cfg, int(self.policy.chunk_size))
+
+    def video_of(self, name: str, trial: int):
+        return RolloutVideo(self.out_dir / "videos" / f"{name}_trial{trial}.mp4", self.policy.camera_names,
+                            self.camera_hz) if trial in self.video_trials else None
+
+    def record(self, index: int, outcome) -> None:
+        spec = self.specs[index]
+        self.entries[index] = {"record": trial_record(outcome, spec), "inference_ms": list(outcome.inference_ms)}
+        if self.journal is not None:  # atomically, as it ends: a kill loses at most the running trials
+            self.journal.write(index, spec["object"], spec["trial"], self.entries[index]["record"],
+                               outcome.inference_ms)
+
+    def check_preemption(self) -> None:
+        """A preemption signal stops the evaluation here, every finished trial journaled."""
+        from dabi_exp.util import preemption
+
+        preemption.check(f"{len(self.entries)} of {len(self.specs)} trials are journaled in "
+                         f"{self.out_dir / 'trials'}")
+
+
+def set_up_evaluation(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_dir: str | Path,
+                      method: str, seed: int, checkpoint: str, task: Task,
+                      weights_id: str | None) -> _Evaluation:
+    """The env, the evaluation set, the journal and the results header; nothing rolled out yet."""
+    from dabi_exp.util.provenance import provenance
+
     check_execution_cfg(eval_cfg, int(policy.chunk_size))
     out_dir = Path(out_dir)
-    n_envs = eval_envs(eval_cfg)
     env = make_eval_env(task, source_cfg, eval_cfg)
-    envs = [env]
     camera_hz = float(env.camera_hz)  # one step() per camera frame
-    max_steps = int(round(float(eval_cfg.max_seconds) * camera_hz))
     stall = eval_cfg.get("stall_seconds")
-    stall_steps = int(round(float(stall) * camera_hz)) if stall else None
-    video_trials = set(int(v) for v in (eval_cfg.get("video_trials") or []))
-    plan = evaluation_set(source_cfg, eval_cfg, seed, eval_objects(eval_cfg, task), task=task)  # object-major, the same for every method/seed
+    plan = evaluation_set(source_cfg, eval_cfg, seed, eval_objects(eval_cfg, task), task=task)
     # model.oracle_inputs: each trial hands the policy its true values (from its scene at reset)
     oracle_inputs = tuple(getattr(policy, "oracle_inputs", ()) or ())
-    # the objects that have trials, in order (eval.scenes=demos: only those with demos)
-    objects = list(dict.fromkeys(t.object_name for t in plan))
     results = {"method": method, "seed": int(seed), **task.results_fields(), "checkpoint": str(checkpoint),
                "objects": [], "placement_seed": eval_cfg.get("placement_seed"),
                # evaluation's code/torch/threads, and training's as stored in the checkpoint
                "provenance": {**provenance(), "training": getattr(policy, "provenance", None)}}
     if oracle_inputs:  # a diagnostic run says so (fields are only ever added)
         results["oracle_inputs"] = list(oracle_inputs)
-    latencies: list[float] = []
-    t0 = time.perf_counter()
-    errored = 0
-
-    def make_ensembler():
-        return make_executor(eval_cfg, int(policy.chunk_size))
-
-    def video_of(name: str, trial: int):
-        return RolloutVideo(out_dir / "videos" / f"{name}_trial{trial}.mp4", policy.camera_names,
-                            camera_hz) if trial in video_trials else None
-
     specs = [{"object": t.object_name, "trial": t.trial, "seed": t.seed, "placement": t.placement}
              for t in plan]
-    journal = None
-    finished: dict[int, dict] = {}
+    journal, finished = None, {}
     if weights_id is not None:
         from dabi_exp.evaluation.trial_journal import open_journal
 
         journal, finished = open_journal(out_dir, {"weights": weights_id, "method": method, "seed": int(seed),
                                                    "task": task.name}, source_cfg, eval_cfg, len(specs))
-    entries: dict[int, dict] = dict(finished)
+    return _Evaluation(
+        policy=policy, task=task, source_cfg=source_cfg, eval_cfg=eval_cfg, out_dir=out_dir, method=method,
+        checkpoint=str(checkpoint), envs=[env], camera_hz=camera_hz,
+        max_steps=int(round(float(eval_cfg.max_seconds) * camera_hz)),
+        stall_steps=int(round(float(stall) * camera_hz)) if stall else None,
+        video_trials=set(int(v) for v in (eval_cfg.get("video_trials") or [])),
+        plan=plan, specs=specs,
+        # the objects that have trials, in order (eval.scenes=demos: only those with demos)
+        objects=list(dict.fromkeys(t.object_name for t in plan)),
+        oracle_inputs=oracle_inputs, results=results, journal=journal, finished=finished,
+        entries=dict(finished),
+        # the batched call's row count, fixed by the evaluation set (not by what a resumed run has left)
+        batch_rows=min(eval_envs(eval_cfg), max(1, len(specs))))
 
-    def record_done(index: int, outcome) -> None:
-        spec = specs[index]
-        entries[index] = {"record": trial_record(outcome, spec), "inference_ms": list(outcome.inference_ms)}
-        if journal is not None:  # atomically, as it ends: a kill loses at most the running trials
-            journal.write(index, spec["object"], spec["trial"], entries[index]["record"], outcome.inference_ms)
 
-    todo = [i for i in range(len(specs)) if i not in finished]
-    # the batched call's row count, fixed by the evaluation set (not by what a resumed run has left)
-    batch_rows = min(n_envs, max(1, len(specs)))
+def run_trials(ev: _Evaluation, trial_runner=None) -> None:
+    """Roll out every trial the journal lacks: ``eval.envs`` > 1 in lock-step (one batched policy
+    call per camera step), else one at a time (``trial_runner``, default :func:`run_trial`).
+    Either way each finished trial goes through the same steps: recorded (and journaled),
+    counted on the progress bar, then a preemption check."""
+    from dabi_exp.evaluation.lockstep import run_lockstep
+
+    env, plan, policy, task = ev.envs[0], ev.plan, ev.policy, ev.task
+    if ev.oracle_inputs and plan:  # refused before any trial where there is no true scene to read
+        check_oracle_supply(ev.oracle_inputs, plan[0].placement, task.name)
+        if not callable(getattr(env, "placement_record", None)):
+            check_oracle_supply(ev.oracle_inputs, None, task.name)
+    if trial_runner is not None and ev.oracle_inputs:
+        raise ValueError("eval.via_server: a policy with model.oracle_inputs (a sim-only "
+                         "diagnostic) cannot be served; evaluate it in-process")
+    if ev.objects:  # a mismatched checkpoint fails here, not as a 0 % table
+        preflight(env, policy, ev.objects[0], plan[0].seed, checkpoint=ev.checkpoint, oracle_inputs=ev.oracle_inputs)
+    todo = ev.todo
+    pending = [ev.specs[i] for i in todo]
+    bar = tqdm(total=len(ev.specs), initial=len(ev.finished), desc=f"evaluate {ev.method}", unit="trial")
+
+    def finished(k: int, outcome) -> None:  # trial pending[k] ended
+        sink = pending[k].pop("frame_sink", None)
+        if sink is not None:
+            sink.close()
+        ev.record(todo[k], outcome)
+        bar.set_postfix(object=pending[k]["object"], reached=_reached(outcome.stages), refresh=False)
+        bar.update()
+        # in lock-step the trials still running are rolled out again on resume, to the same
+        # result (padded batches); one at a time, none is running
+        ev.check_preemption()
+
     try:
-        if oracle_inputs and plan:  # refused before any trial where there is no true scene to read
-            check_oracle_supply(oracle_inputs, plan[0].placement, task.name)
-            if not callable(getattr(env, "placement_record", None)):
-                check_oracle_supply(oracle_inputs, None, task.name)
-        if objects:  # a mismatched checkpoint fails here, not as a 0 % table
-            preflight(env, policy, objects[0], plan[0].seed, checkpoint=str(checkpoint), oracle_inputs=oracle_inputs)
-        bar = tqdm(total=len(specs), initial=len(finished), desc=f"evaluate {method}", unit="trial")
-        if n_envs > 1:
-            envs += [make_eval_env(task, source_cfg, eval_cfg) for _ in range(min(batch_rows, max(1, len(todo))) - 1)]
-            pending = [specs[i] for i in todo]
-            for spec in pending:
-                spec["frame_sink"] = video_of(spec["object"], spec["trial"])
-
-            def done(k, outcome):
-                sink = pending[k].pop("frame_sink", None)
-                if sink is not None:
-                    sink.close()
-                record_done(todo[k], outcome)
-                bar.set_postfix(object=pending[k]["object"], reached=_reached(outcome.stages), refresh=False)
-                bar.update()
-                # a preemption signal stops here, the trial just ended journaled; the trials still
-                # running are rolled out again on resume, to the same result (padded batches)
-                preemption.check(f"{len(entries)} of {len(specs)} trials are journaled in {out_dir / 'trials'}")
-
+        ev.check_preemption()  # a signal before the first trial stops it with nothing lost
+        for spec in pending:
+            spec["frame_sink"] = ev.video_of(spec["object"], spec["trial"])
+        if ev.batch_rows > 1:
+            ev.envs += [make_eval_env(task, ev.source_cfg, ev.eval_cfg)
+                        for _ in range(min(ev.batch_rows, max(1, len(todo))) - 1)]
             # every call padded to batch_rows: a trial's result does not depend on its batch-mates,
             # so a resumed evaluation (fewer trials left) equals an uninterrupted one
-            run_lockstep(envs, policy, pending, make_ensembler, max_steps, stall_steps, on_done=done,
-                         stage_order=task.stages, batch_rows=batch_rows, oracle_inputs=oracle_inputs)
+            run_lockstep(ev.envs, policy, pending, ev.make_executor, ev.max_steps, ev.stall_steps,
+                         on_done=finished, stage_order=task.stages, batch_rows=ev.batch_rows,
+                         oracle_inputs=ev.oracle_inputs)
         else:
-            for index in todo:
-                # a preemption signal stops the evaluation between trials (the finished ones are journaled)
-                preemption.check(f"{len(entries)} of {len(specs)} trials are journaled in {out_dir / 'trials'}")
-                spec = specs[index]
-                video = video_of(spec["object"], spec["trial"])
+            for k, spec in enumerate(pending):
                 if trial_runner is not None:  # eval.via_server: the trial runs behind a policy server
-                    if oracle_inputs:
-                        raise ValueError("eval.via_server: a policy with model.oracle_inputs (a sim-only "
-                                         "diagnostic) cannot be served; evaluate it in-process")
-                    outcome = trial_runner(env, policy, make_ensembler(), spec["object"], spec["seed"],
-                                           max_steps, stall_steps, frame_sink=video, stage_order=task.stages)
+                    outcome = trial_runner(env, policy, ev.make_executor(), spec["object"], spec["seed"],
+                                           ev.max_steps, ev.stall_steps, frame_sink=spec["frame_sink"],
+                                           stage_order=task.stages)
                 else:
-                    outcome = run_trial(env, policy, make_ensembler(), spec["object"], spec["seed"],
-                                        max_steps, stall_steps, frame_sink=video, stage_order=task.stages,
-                                        oracle_inputs=oracle_inputs)
-                if video is not None:
-                    video.close()
-                record_done(index, outcome)
-                bar.set_postfix(object=spec["object"], reached=_reached(outcome.stages), refresh=False)
-                bar.update()
-        for name in objects:  # specs are object-major: this object's trials in order
-            obj = task.objects[name]
-            entry = {"object": name, "trained": obj.trained, "label": obj.label, "trials": []}
-            for index in (i for i, spec in enumerate(specs) if spec["object"] == name):
-                latencies.extend(entries[index]["inference_ms"])
-                errored += "error" in entries[index]["record"]
-                entry["trials"].append(entries[index]["record"])
-            results["objects"].append(entry)
-        bar.close()
+                    outcome = run_trial(env, policy, ev.make_executor(), spec["object"], spec["seed"],
+                                        ev.max_steps, ev.stall_steps, frame_sink=spec["frame_sink"],
+                                        stage_order=task.stages, oracle_inputs=ev.oracle_inputs)
+                finished(k, outcome)
     finally:
-        for e in envs:
-            e.close()
-    wall = time.perf_counter() - t0
-    n_trials = len(specs)
+        bar.close()
+        for spec in pending:  # a trial that never ended (an exception, a preemption)
+            sink = spec.pop("frame_sink", None)
+            if sink is not None:
+                sink.close()
+
+
+def assemble_results(ev: _Evaluation, wall: float, cpu_seconds: float) -> dict:
+    """results.json from every finished trial (object-major, in the evaluation set's order),
+    with the timing; written atomically, then the journal is cleared."""
+    latencies: list[float] = []
+    errored = 0
+    results = ev.results
+    for name in ev.objects:  # specs are object-major: this object's trials in order
+        obj = ev.task.objects[name]
+        entry = {"object": name, "trained": obj.trained, "label": obj.label, "trials": []}
+        for index in (i for i, spec in enumerate(ev.specs) if spec["object"] == name):
+            latencies.extend(ev.entries[index]["inference_ms"])
+            errored += "error" in ev.entries[index]["record"]
+            entry["trials"].append(ev.entries[index]["record"])
+        results["objects"].append(entry)
+    n_trials = len(ev.specs)
     # trials a sim step ended with an exception (each trial's "error" says which): they count as
     # failed at the stage reached, and the table names them
     results["errored_trials"] = errored
     if errored:
         log.warning("Evaluation: %d of %d trials ended by an exception in a sim step (see 'error' "
-                    "in %s)", errored, n_trials, out_dir / "results.json")
+                    "in %s)", errored, n_trials, ev.out_dir / "results.json")
     lat = np.asarray(latencies) if latencies else np.zeros(1)
     results["timing"] = {
         "wall_seconds": round(wall, 2),
         # this process's CPU for the evaluation (trials reused from a journal cost nothing here)
-        "cpu_seconds": round(clock.cpu_seconds(), 2),
-        "trials_resumed": len(finished),
+        "cpu_seconds": round(cpu_seconds, 2),
+        "trials_resumed": len(ev.finished),
         "rollouts_per_minute": round(60.0 * n_trials / wall, 2) if wall > 0 else None,
         "inference_ms_mean": round(float(lat.mean()), 3),
         "inference_ms_p95": round(float(np.percentile(lat, 95)), 3),
-        "camera_period_ms": round(1e3 / camera_hz, 3),
+        "camera_period_ms": round(1e3 / ev.camera_hz, 3),
         # lock-step envs: with N > 1 one batched policy call answers N trials, and each trial's
         # inference time is that whole call
-        "envs": batch_rows,
+        "envs": ev.batch_rows,
     }
-    write_results(results, out_dir / "results.json")
-    if journal is not None:
-        journal.clear()  # results.json holds every trial now
+    write_results(results, ev.out_dir / "results.json")
+    if ev.journal is not None:
+        ev.journal.clear()  # results.json holds every trial now
     log.info("Evaluation: %d trials in %.1f s (%.1f rollouts/min), inference %.2f ms/step mean",
              n_trials, wall, results["timing"]["rollouts_per_minute"] or 0, lat.mean())
     return results
+
+
+def run_evaluation(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_dir: str | Path,
+                   method: str, seed: int, checkpoint: str = "the policy", task: Task | None = None,
+                   weights_id: str | None = None, trial_runner=None) -> dict:
+    """:func:`evaluate_policy` for an ``eval_cfg`` already checked: set up, run the trials,
+    assemble the results. ``weights_id`` (the checkpoint's SHA-256) names the weights: with it,
+    each finished trial is journaled as it ends and a rerun rolls out only the trials the journal
+    lacks; without it every trial runs. ``trial_runner`` (default :func:`run_trial`, same
+    arguments) runs one trial: ``eval.via_server`` passes its own."""
+    from dabi_exp.util.cpu_clock import CostClock
+
+    clock = CostClock().start()
+    task = task or default_task()
+    ev = set_up_evaluation(policy, source_cfg, eval_cfg, out_dir, method, seed, checkpoint, task, weights_id)
+    t0 = time.perf_counter()
+    try:
+        run_trials(ev, trial_runner)
+    finally:
+        for env in ev.envs:
+            env.close()
+    return assemble_results(ev, time.perf_counter() - t0, clock.cpu_seconds())
 
 
 def _reached(stages: dict) -> str:

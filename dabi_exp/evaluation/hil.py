@@ -110,17 +110,17 @@ def evaluate_via_server(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
                         method: str, seed: int, task=None) -> dict:
     """``evaluate_checkpoint`` with the policy in a server: ``eval.server`` (an endpoint such as
     ``tcp://127.0.0.1:5555``, a server already running) or, when null, a ``dabi_exp.serve``
-    process started here with this evaluation's settings and stopped at the end."""
+    process started here with this evaluation's settings and stopped at the end. ``eval_cfg`` is
+    checked already (``evaluate_checkpoint`` dispatches here after checking it)."""
     import torch
 
     from dabi_exp.deploy.server_process import ServerProcess
-    from dabi_exp.evaluation.evaluator import check_eval_cfg, evaluate_policy
+    from dabi_exp.evaluation.evaluator import run_evaluation
     from dabi_exp.formats.results import write_results
     from dabi_exp.policy.checkpoints import sha256_of, verify_checksum
     from dabi_exp.tasks.seam import default_task
 
-    task = task or default_task()
-    check_eval_cfg(eval_cfg, task)
+    task = task or default_task()  # eval_cfg is checked against it already (evaluate_checkpoint)
     settings = loop_settings(eval_cfg)
     limits = CommandLimits.from_cfg((eval_cfg.get("hil") or {}).get("limits"), key="eval.hil.limits")
     corrupt = verify_checksum(checkpoint)
@@ -182,8 +182,8 @@ def evaluate_via_server(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
                 aborted_before.append({"object": a["object"], "seed": a["seed"], "reason": a["outcome"]["reason"]})
             except (OSError, ValueError, KeyError, TypeError) as e:
                 log.warning("%s: unreadable abort record (%s)", path, e)
-        results = evaluate_policy(remote, source_cfg, rollout_cfg, out_dir, method, seed, checkpoint=str(checkpoint),
-                                  task=task, weights_id=sha256_of(checkpoint), trial_runner=runner)
+        results = run_evaluation(remote, source_cfg, rollout_cfg, out_dir, method, seed, checkpoint=str(checkpoint),
+                                 task=task, weights_id=sha256_of(checkpoint), trial_runner=runner)
         try:
             stats = {k: v for k, v in client.stats(timeout_s=10.0).items() if k not in ("ok", "type", "id")}
         except Exception as e:  # noqa: BLE001 - the counters are a report, the results are written

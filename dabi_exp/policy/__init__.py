@@ -2,7 +2,7 @@
 inference. Public API:
 
 - ``train_policy(plan, datamodule, run_dir, resume=False) -> Path`` (``training.py``; ``plan``: a
-  ``TrainingPlan`` or a whole job config)
+  ``TrainingPlan``, ``TrainingPlan.from_cfg(cfg)``)
 - ``load_policy(checkpoint_path, device="cpu") -> BiActPolicy``, ``TemporalEnsembler`` (``inference.py``)
 - ``PolicyModule`` / ``ModelSpec`` (``plugin.py``): the seam a new policy plugs into (``model._target_``)
 - ``BiActLightningModule``, ``BiActModel``, ``BiActConfig``, ``ResNet18``, ``SmallCNN``, ``Normalizer``

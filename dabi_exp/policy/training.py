@@ -160,10 +160,11 @@ def resumable_train_loader(datamodule, seed: int, world_size: int):
     return exact
 
 
-def train_policy(plan: TrainingPlan | DictConfig, datamodule, run_dir: Path, resume: bool = False) -> Path:
+def train_policy(plan: TrainingPlan, datamodule, run_dir: Path, resume: bool = False) -> Path:
     """Train the policy the plan names (``model._target_``, Bi-ACT by default) per its trainer
-    settings; returns ``run_dir/checkpoints/last.ckpt``. ``plan``: a :class:`TrainingPlan` (the
-    pipeline parses it once, at start) or a whole job config, parsed here (tests, notebooks).
+    settings; returns ``run_dir/checkpoints/last.ckpt``. ``plan``: a :class:`TrainingPlan`, the
+    job's config parsed once (the pipeline parses it at start; elsewhere
+    ``TrainingPlan.from_cfg(cfg)``).
 
     Writes ``run_dir/metrics.csv`` (train/val loss, l1, kl) and ``run_dir/checkpoints/`` (``last.ckpt``
     plus ``best-*.ckpt`` by ``val/loss`` when the data module has a validation set). With ``resume``
@@ -171,7 +172,7 @@ def train_policy(plan: TrainingPlan | DictConfig, datamodule, run_dir: Path, res
     """
     run_dir = Path(run_dir)
     if not isinstance(plan, TrainingPlan):
-        plan = TrainingPlan.from_cfg(plan)
+        raise TypeError(f"train_policy takes a TrainingPlan (TrainingPlan.from_cfg(cfg)), got {type(plan).__name__}")
     model, protocol, seed, budget = plan.model, plan.protocol, plan.seed, plan.budget
     trainer_kwargs = copy.deepcopy(plan.trainer)  # popped below; the plan stays as it was
     pl.seed_everything(seed, workers=True)

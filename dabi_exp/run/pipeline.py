@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from dabi_exp.util.atomic_io import atomic_write_text
 from dabi_exp.augment import Augmenter
+from dabi_exp.data.settings import DataSettings
 from dabi_exp.formats.recording import RecordingError, load_dataset
 from dabi_exp.source import prepare_recordings, source_kind
 from dabi_exp.util.targets import instantiate_checked
@@ -23,6 +24,7 @@ from dabi_exp.tasks.seam import Task, check_env_source
 if TYPE_CHECKING:
     from dabi_exp.evaluation.checkpoints import EvaluationPlan
     from dabi_exp.policy.plugin import ModelSpec
+    from dabi_exp.policy.protocol import TrainingProtocol
     from dabi_exp.policy.training import TrainingPlan
 
 log = logging.getLogger(__name__)
@@ -47,6 +49,7 @@ class RunPlan:
 
     augmenter: Augmenter
     task: Task
+    data: DataSettings  # the data.* keys
     training: TrainingPlan  # the policy, Trainer settings, budget, protocol, seed, loggers
     evaluation: EvaluationPlan  # the task env's source, eval settings, method, seed, protocol
 
@@ -84,15 +87,13 @@ def parse_run(cfg: DictConfig) -> RunPlan:
     model = ModelSpec.from_cfg(cfg.model)  # model._target_ checked, then ValueError naming model.<key>
     protocol = TrainingProtocol.from_cfg(cfg)  # schedule.*, eval.checkpoint/curve_steps
     training = TrainingPlan.from_cfg(cfg, model=model, protocol=protocol)  # ValueError naming trainer.<key>
-    check_protocol_cfg(cfg, protocol)  # data.sampling/split against the checkpoint rule
+    data = DataSettings.from_cfg(cfg.data)  # ValueError naming data.<key>
+    check_protocol_cfg(data, protocol)  # the validation set the checkpoint rule needs
     from dabi_exp.policy.loggers import check_logger_spec
 
     check_logger_spec(cfg.get("logger"))  # ValueError naming logger[i]
-    if cfg.eval.enabled and task.env is not None:
-        from dabi_exp.evaluation.evaluator import check_eval_cfg
-
-        check_eval_cfg(cfg.eval, task)
-    evaluation = EvaluationPlan.from_cfg(cfg, task=task, protocol=protocol)  # ValueError naming eval.env_source
+    # ValueError naming eval.<key> (the eval config, checked once here) or eval.env_source
+    evaluation = EvaluationPlan.from_cfg(cfg, task=task, protocol=protocol, split=data.split)
     if cfg.eval.enabled and task.env is not None:
         check_env_source(task, evaluation.env_source)
         oracle = model.cls.oracle_keys(model.config)
@@ -101,18 +102,11 @@ def parse_run(cfg: DictConfig) -> RunPlan:
 
             check_oracle_supply(oracle, task.placement(evaluation.env_source, int(cfg.eval.base_seed), 1.0),
                                 task.name)
-    return RunPlan(augmenter, task, training, evaluation)
+    return RunPlan(augmenter, task, data, training, evaluation)
 
 
-def check_protocol_cfg(cfg: DictConfig, protocol=None) -> None:
-    from dabi_exp.data.sampling import check_sampling
-    from dabi_exp.data.split import check_split
-    from dabi_exp.policy.protocol import TrainingProtocol
-
-    check_sampling(str(cfg.data.get("sampling", "frames")))
-    check_split(str(cfg.data.get("split", "episodes")))
-    protocol = protocol or TrainingProtocol.from_cfg(cfg)
-    if protocol.rule == "best_val" and float(cfg.data.val_fraction) == 0:
+def check_protocol_cfg(data: DataSettings, protocol: TrainingProtocol) -> None:
+    if protocol.rule == "best_val" and data.val_fraction == 0:
         raise ValueError("eval.checkpoint=best_val needs a validation set: data.val_fraction is 0")
 
 
@@ -141,17 +135,17 @@ def route_lightning_logs_through_hydra() -> None:
             logger.propagate = True
 
 
-def build_datamodule(cfg: DictConfig, plan: RunPlan, episodes):
-    """The job's data module, as every job builds it: the ``data.*`` keys, the training seed (the
-    data order), the labels its policy trains on (``label_keys``) and the inputs it is given
-    (``oracle_keys``), from the plan's augmenter."""
+def build_datamodule(plan: RunPlan, episodes):
+    """The job's data module, as every job builds it, from its plan: the data settings, the
+    training seed (the data order), the labels its policy trains on (``label_keys``) and the
+    inputs it is given (``oracle_keys``), and the augmenter."""
     from dabi_exp.data import DabiDataModule
 
-    return DabiDataModule(episodes, plan.augmenter, chunk_size=cfg.data.chunk_size,
-                          batch_size=cfg.data.batch_size, val_fraction=cfg.data.val_fraction,
-                          split_seed=cfg.data.split_seed, num_workers=cfg.data.num_workers,
-                          sampling=str(cfg.data.get("sampling", "frames")),
-                          split=str(cfg.data.get("split", "episodes")), seed=int(cfg.seed),
+    data = plan.data
+    return DabiDataModule(episodes, plan.augmenter, chunk_size=data.chunk_size,
+                          batch_size=data.batch_size, val_fraction=data.val_fraction,
+                          split_seed=data.split_seed, num_workers=data.num_workers,
+                          sampling=data.sampling, split=data.split, seed=plan.training.seed,
                           label_keys=plan.model.cls.label_keys(plan.model.config),
                           oracle_keys=plan.model.cls.oracle_keys(plan.model.config),
                           # a user's policy without an action grid: the next chunk_size frames
@@ -192,7 +186,7 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
         raise RecordingError(f"{e} (generated recordings: delete {root} to record them again)") from None
     if not getattr(parsed.augmenter, "trains_policy", True):  # augment=replay: Table II's blind floor
         return run_blind_replay(parsed.evaluation, cfg.eval.enabled, run_dir, episodes)
-    datamodule = build_datamodule(cfg, parsed, episodes)
+    datamodule = build_datamodule(parsed, episodes)
     datamodule.setup()  # plan errors (e.g. a non-integer ratio) surface before training
     log.info("Method %s: %s", cfg.method, datamodule.train_dataset.describe())
     checkpoint = train_policy(parsed.training, datamodule, run_dir, resume=plan == RESUME)
