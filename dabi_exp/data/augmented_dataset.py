@@ -15,6 +15,7 @@ from torch.utils.data import Dataset
 
 from dabi_exp.augment import AugmentConfigError, Augmenter, nearest_index
 from dabi_exp.formats.recording import STATE_DIM, Episode
+from dabi_exp.util.numbers import flat_numbers
 
 # Per-dimension std floor: a joint that never moves in the demos must not blow up normalisation.
 MIN_STD = 1e-2
@@ -239,12 +240,11 @@ def episode_labels(ep: Episode, keys: Sequence[str], option: str = "model.aux_ta
         if key not in ep.meta:
             raise ValueError(f"{where}: label {key!r} ({option}) is missing; {what} "
                              f"needs it in every episode (sim recordings carry object_xy and cabinet_xy)")
-        v = np.asarray(ep.meta[key], dtype=object).reshape(-1)
         try:
-            values += [float(x) for x in v]
-        except (TypeError, ValueError):
+            values += flat_numbers(ep.meta[key])
+        except ValueError as e:
             raise ValueError(f"{where}: label {key!r} ({option}) must be a number or a list of numbers, "
-                             f"got {ep.meta[key]!r}") from None
+                             f"got {ep.meta[key]!r} ({e})") from None
     return np.asarray(values, dtype=np.float64)
 
 

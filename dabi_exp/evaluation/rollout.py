@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dabi_exp.formats.results import STAGES, make_cumulative
+from dabi_exp.util.numbers import flat_numbers
 
 log = logging.getLogger(__name__)
 
@@ -79,14 +80,11 @@ def oracle_values(env, keys) -> np.ndarray | None:
         if key not in placement:
             raise ValueError(f"model.oracle_inputs: the evaluation cannot supply {key!r}: a trial's scene "
                              f"records {sorted(placement)}")
-        v = np.asarray(placement[key], dtype=object).reshape(-1)
-        if any(isinstance(x, bool) for x in v):
-            raise ValueError(f"model.oracle_inputs: {key!r} is a flag, not a number or a list of numbers")
         try:
-            values += [float(x) for x in v]
-        except (TypeError, ValueError):
+            values += flat_numbers(placement[key])
+        except ValueError as e:
             raise ValueError(f"model.oracle_inputs: {key!r} must be a number or a list of numbers, "
-                             f"got {placement[key]!r}") from None
+                             f"got {placement[key]!r} ({e})") from None
     return np.asarray(values, dtype=np.float32)
 
 
