@@ -30,7 +30,7 @@ def test_noise_size_is_the_spread_within_one_camera_period():
     # DABI's window -4..+5: 10 consecutive samples, population std of 0..9 = sqrt(99/12)
     np.testing.assert_allclose(std, np.arange(1, 16) * np.sqrt(99 / 12), rtol=1e-5)
     # frame 0's window (-4..) leaves the recording: only frames 1..5 count, the answer is the same
-    assert Noise(scale=2.0).state_noise([ep], [frame_t]) is not None
+    assert Noise(scale=2.0).state_transform([ep], [frame_t]) is not None
 
 
 def test_noise_is_r_copies_of_downsample_with_noisy_states(synthetic_root):

@@ -10,7 +10,7 @@ from dabi_exp.augment import Downsample
 from dabi_exp.data.augmented_dataset import AugmentedDataset, episode_labels
 from dabi_exp.policy import BiActConfig, BiActLightningModule
 from dabi_exp.policy.bi_act import SpatialSoftmax
-from dabi_exp.policy.lightning_module import random_shift
+from dabi_exp.policy.training_inputs import random_shift
 from dabi_exp.formats.recording import load_dataset
 
 TINY = {"chunk_size": 5, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,

@@ -151,13 +151,18 @@ class Augmenter(ABC):
     def plans(self, robot_t: np.ndarray, frame_t: np.ndarray) -> list[np.ndarray]:
         """One int64 array per augmented copy, ``len(frame_t)`` long, robot index or -1."""
 
-    def state_noise(self, episodes, frame_times):
+    def state_transform(self, episodes, frame_times):
         """Optional hook beyond index plans (default: none). Return ``None``, or a function
         ``f(state, episode, copy, frame) -> state`` that the dataset applies to the follower state
         of every sample it serves. ``episodes`` are the dataset's episodes and ``frame_times`` their
         reference camera timestamps, so a hook can size itself from the data once (the ``noise``
-        control does). Plans stay pure index arrays either way: no image is ever copied."""
-        return None
+        control does). Plans stay pure index arrays either way: no image is ever copied.
+
+        (Named ``state_noise`` before ``model.state_noise``, the policy's own training-time noise,
+        made the name mean two things; an augmenter that still defines ``state_noise`` is called
+        through it.)"""
+        legacy = getattr(type(self), "state_noise", None)
+        return legacy(self, episodes, frame_times) if legacy is not None else None
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(ratio={self.ratio or 'auto'}, copies={self.copies or 'auto'}, "

@@ -12,7 +12,7 @@ Copy 0 stays clean, as DABI's copy at offset 0 is downsample itself. The noise o
 copy, frame) is fixed by ``seed`` (like R fixed augmented copies, not fresh noise each draw):
 reproducible and independent of DataLoader workers.
 
-It needs nothing beyond the augmenter contract except the optional ``state_noise`` hook that
+It needs nothing beyond the augmenter contract except the optional ``state_transform`` hook that
 :class:`~dabi_exp.data.AugmentedDataset` calls once: plans are index arrays as for every method.
 """
 
@@ -57,7 +57,7 @@ class Noise(IndexWindowAugmenter):
                                      "cannot measure the within-period spread of the state")
         return np.sqrt(sq / count).astype(np.float32)
 
-    def state_noise(self, episodes, frame_times):
+    def state_transform(self, episodes, frame_times):
         std = self.scale * self.within_period_std(episodes, frame_times)
         self.measured_std = std
         seed = self.seed

@@ -81,9 +81,9 @@ class AugmentedDataset(Dataset):
         self.index = np.concatenate(index).astype(np.int64)
         self.copies_per_episode = [len(p) for p in self.plans]
         # Optional augmenter hook (the noise control): a perturbation of the state of sample
-        # (episode, copy, frame), built once from these episodes; see Augmenter.state_noise.
-        hook = getattr(augmenter, "state_noise", None)
-        self.state_noise = hook(self.episodes, [ep.cameras[self.camera_names[0]].t for ep in self.episodes]) \
+        # (episode, copy, frame), built once from these episodes; see Augmenter.state_transform.
+        hook = getattr(augmenter, "state_transform", None)
+        self.state_transform = hook(self.episodes, [ep.cameras[self.camera_names[0]].t for ep in self.episodes]) \
             if callable(hook) else None
         self.label_keys = list(label_keys)
         self.labels: np.ndarray | None = None  # float32 [episodes, L], normalised
@@ -153,8 +153,8 @@ class AugmentedDataset(Dataset):
         actions[is_pad] = 0.0
         images = np.stack([ep.cameras[n].frames[self.camera_frame[e][n][i]] for n in self.camera_names])
         state = ep.follower[plan[i]].copy()
-        if self.state_noise is not None:
-            state = self.state_noise(state, int(e), int(c), int(i))
+        if self.state_transform is not None:
+            state = self.state_transform(state, int(e), int(c), int(i))
         item = {
             "images": torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))),
             "state": torch.from_numpy(state),
@@ -193,9 +193,9 @@ class AugmentedDataset(Dataset):
             chunk[pad] = 0.0
             actions[sel], is_pad[sel] = chunk, pad
             state[sel] = ep.follower[plans[copy, frame]]
-            if self.state_noise is not None:  # the augmenter's state hook, as in __getitem__
+            if self.state_transform is not None:  # the augmenter's state hook, as in __getitem__
                 for j, c, i in zip(sel, copy, frame):
-                    state[j] = self.state_noise(state[j].copy(), int(e), int(c), int(i))
+                    state[j] = self.state_transform(state[j].copy(), int(e), int(c), int(i))
             for c, name in enumerate(self.camera_names):
                 images[sel, c] = ep.cameras[name].frames[self.camera_frame[e][name][frame]].transpose(0, 3, 1, 2)
         out = {"images": torch.from_numpy(images), "state": torch.from_numpy(state),

@@ -18,6 +18,7 @@ from .config import STATE_QUANTITIES, BiActConfig
 from .normalizer import Normalizer
 from .plugin import PolicyModule
 from .schedule import attach_schedule
+from .training_inputs import perturb_training_inputs
 
 
 class BiActLightningModule(PolicyModule):
@@ -118,13 +119,11 @@ class BiActLightningModule(PolicyModule):
     # -- loss -------------------------------------------------------------------------------
     def compute_loss(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         state = self.normalizer.normalize_state(batch["state"].float())
-        if self.training and self.cfg.state_noise > 0:  # no draw when off: defaults stay bit-identical
-            state = state + self.cfg.state_noise * torch.randn_like(state)
         actions = self.normalizer.normalize_action(batch["actions"].float())
         is_pad = batch["is_pad"].bool()
         images = batch["images"]
-        if self.training and self.cfg.image_shift > 0:  # no draw when off: defaults stay bit-identical
-            images = random_shift(images, self.cfg.image_shift)
+        if self.training:  # training_inputs.py: no draw when off, so defaults stay bit-identical
+            images, state = perturb_training_inputs(images, state, self.cfg.state_noise, self.cfg.image_shift)
         aux = self.model.aux_head is not None and "labels" in batch
         out = self.model(images, state, actions, is_pad, return_aux=aux, oracle=self._oracle(batch.get("oracle")))
         pred, mu, logvar = out[:3]
@@ -199,14 +198,3 @@ def per_frame_actions(anchors: torch.Tensor, stride: int) -> torch.Tensor:
     frac = (pos - lo.to(pos.dtype)).view(1, -1, 1)
     a, b = anchors[:, lo], anchors[:, lo + 1]
     return a + frac * (b - a)
-
-
-def random_shift(images: torch.Tensor, pad: int) -> torch.Tensor:
-    """uint8 [B, n, 3, H, W] -> the same, each image shifted by its own random (dx, dy) in
-    [-pad, pad] pixels with its border pixels repeated (DrQ's pad-and-crop; Kostrikov et al. 2020)."""
-    b, n, c, h, w = images.shape
-    flat = images.reshape(b * n, c, h, w)
-    padded = torch.nn.functional.pad(flat.float(), (pad, pad, pad, pad), mode="replicate").to(images.dtype)
-    offsets = torch.randint(0, 2 * pad + 1, (b * n, 2)).tolist()
-    out = torch.stack([padded[i, :, dy:dy + h, dx:dx + w] for i, (dy, dx) in enumerate(offsets)])
-    return out.reshape(b, n, c, h, w)
