@@ -7,7 +7,8 @@
 # 72 fixed trials (8 objects x 9 placements). The first study's version (sim_study, bi_act_small,
 # 16000 steps, 24 trials, a budget curve): `git show 0a2ff90:conf/experiment/table2_equal.yaml`.
 #   python scripts/run_study.py table2_equal --seeds 0 1 2 3 4 5 6 7 8 9 10 11
-# Cost: about 0.71 CPU h a trained job (threads=1, 2 jobs on 2 cores; calibration's see_wrist_12k runs).
+# Cost: about 0.54 CPU h a trained job, 72 trials included (threads=1; benchmarks/study_profile.py,
+# docs/results/calibration/diagnostics/cost/). The second study's archive ran chunk_size 50 (0.69 CPU h).
 defaults:
   - override /source: sim_seeing     # the calibrated sim: docs/results/calibration/README.md
   - override /model: bi_act_seeing
@@ -19,7 +20,11 @@ source:
   image: {height: 48, width: 64}
 
 model:
-  chunk_size: 50
+  # the action grid (docs/results/calibration/diagnostics/): 30 actions 5 camera frames apart,
+  # a 1.5 s horizon at 20 Hz interpolated to the cameras' 100 Hz; 44.4 % against the old
+  # default's 29.2 % on the 72 fixed trials, at 0.54 CPU h a job instead of 0.69
+  chunk_size: 30
+  action_stride: 5
   lr: 2.0e-4
   backbone:
     lr: 2.0e-4

@@ -18,7 +18,11 @@ source:
   image: {height: 48, width: 64}
 
 model:
-  chunk_size: 50          # 0.5 s of actions at 100 Hz: smoother ensembled references than 20
+  # the action grid (docs/results/calibration/diagnostics/): 30 actions 5 camera frames apart,
+  # a 1.5 s horizon at 20 Hz interpolated to the cameras' 100 Hz; 44.4 % against the old
+  # default's 29.2 % on the 72 fixed trials, at 0.54 CPU h a job instead of 0.69
+  chunk_size: 30
+  action_stride: 5
   lr: 2.0e-4
   backbone:
     lr: 2.0e-4
