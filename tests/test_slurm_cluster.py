@@ -254,4 +254,6 @@ def test_a_cancelled_job_is_named_and_a_rerun_submits_only_it(tmp_path, env):
     assert "Resume: epoch" in (sweep / "dabi_s0_0" / "train.log").read_text()
     summary = {r["method"]: r for r in read_csv(sweep / "summary.csv")}
     assert summary["dabi"]["seeds"] == "2"
-    assert "Failed or missing" not in (sweep / "table2.md").read_text()
+    # the table's problems section lists nothing now (it always has the heading)
+    problems = (sweep / "table2.md").read_text().split("### Failed or missing jobs, errored trials", 1)[1]
+    assert problems.strip() == "None.", problems
