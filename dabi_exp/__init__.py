@@ -2,9 +2,9 @@
 
 Data flow, one sub-package per stage: ``source`` (record demos at native rates) -> ``augment``
 (index plans per copy) -> ``data`` (augmented training view) -> ``policy`` (Bi-ACT, Lightning)
--> ``evaluation`` (rollouts, per-stage flags) -> ``report`` (Table II). Beside them: ``tasks``
-(the task seam and Put-in-Drawer), ``run`` (the run loop), ``formats`` (files in and out) and
-``util``. Only the apps (``python -m dabi_exp.<app>``) sit at this level.
+-> ``evaluation`` (rollouts, per-stage flags) -> ``report`` (Table II), with ``study`` (a study's
+planned contrasts, power and archive) on top of the report. Beside them: ``tasks`` (the task seam
+and Put-in-Drawer), ``run`` (the run loop), ``formats`` (files in and out) and ``util``. Only the apps (``python -m dabi_exp.<app>``) sit at this level.
 """
 
 import importlib

@@ -6,7 +6,7 @@ step count, named ``run@steps``.
     python scripts/calibration_summary.py docs/results/calibration/runs
 
 Each run dir holds ``eval/results.json`` and ``.hydra/overrides.yaml`` (as archived by
-``dabi_exp.report.archive``); the table app would pool runs of one method and seed, which is not
+``dabi_exp.study.archive``); the table app would pool runs of one method and seed, which is not
 what a calibration compares, so each run is its own row here.
 """
 

@@ -7,7 +7,7 @@ Finds every archived job under the dir (the table app's discovery; a calibration
 or a study's seed folders), groups the trained runs of one method whose overrides differ only in
 ``seed=`` and that were scored on ``--trials`` trials, pools their
 between-seed variance of full-task success and takes the binomial part out
-(``dabi_exp.report.power.seed_sd_from_pairs``). Then, for the seed SD estimate and its one-sided
+(``dabi_exp.study.power.seed_sd_from_pairs``). Then, for the seed SD estimate and its one-sided
 80 % upper bound, at success levels of 30, 50 and 80 %, it simulates studies (2000 each) and prints
 the fewest seeds that give 80 % power for:
 
@@ -36,7 +36,7 @@ from calibration_summary import COMMON
 
 from dabi_exp.formats.results import result_stages
 from dabi_exp.report.discovery import find_runs
-from dabi_exp.report.power import Design, seed_sd_from_pairs, seeds_needed
+from dabi_exp.study.power import Design, seed_sd_from_pairs, seeds_needed
 from dabi_exp.util.atomic_io import atomic_write_text
 
 EFFECT = 10.0  # points: the difference the study must detect, and its equivalence margin

@@ -25,7 +25,7 @@ and adds the unfinished attempts' time to its own, so no CPU spent on the study 
 (A method list in ``--set`` is quoted inside the override, or Hydra sweeps over it.)
 
 A checkout with uncommitted changes is refused before any job runs, and a job whose results name
-uncommitted code is never archived (``dabi_exp.report.archive``): every archived job names the
+uncommitted code is never archived (``dabi_exp.study.archive``): every archived job names the
 commit it ran. A job cut off mid-run is resumed bit-exactly by the rerun (exact resume) or, when
 its checkpoint is gone, trained again from scratch; it is archived only once it has finished.
 
@@ -59,7 +59,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dabi_exp.report.archive import archive_jobs, restore_jobs  # noqa: E402
+from dabi_exp.study.archive import archive_jobs, restore_jobs  # noqa: E402
 from dabi_exp.util import provenance  # noqa: E402
 from dabi_exp.run.sweep_lock import acquire  # noqa: E402
 from dabi_exp.util.atomic_io import atomic_write_text  # noqa: E402

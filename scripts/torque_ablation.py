@@ -22,7 +22,7 @@ sys.path.insert(0, str(ROOT))
 
 from dabi_exp.formats.results import result_stages  # noqa: E402
 from dabi_exp.report.discovery import find_runs  # noqa: E402
-from dabi_exp.report.seed_contrast import seed_contrast  # noqa: E402
+from dabi_exp.study.seed_contrast import seed_contrast  # noqa: E402
 from dabi_exp.util.atomic_io import atomic_write_text  # noqa: E402
 
 WITH, WITHOUT = "downsample", "downsample_no_torque"

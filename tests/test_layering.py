@@ -28,6 +28,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("dabi_exp.deploy",),
     ("dabi_exp.evaluation",),
     ("dabi_exp.report",),
+    ("dabi_exp.study",),  # a study's analysis and archive: stands on report, which never imports it
     ("dabi_exp.run",),
 )
 APPS = 99  # the entry points at the package root sit on top
@@ -92,6 +93,7 @@ def test_the_graph_is_read():
     assert "dabi_exp.source.sim.rig" in GRAPH["dabi_exp.tasks.wipe.rig"]
     assert "dabi_exp.tasks.seam" in GRAPH["dabi_exp.evaluation.evaluator"]  # function-level imports too
     assert rank("dabi_exp.train") == APPS and rank("dabi_exp.tasks.wipe.env") > rank("dabi_exp.source.sim.rig")
+    assert rank("dabi_exp.report.render") < rank("dabi_exp.study.study_verdict") < rank("dabi_exp.run.pipeline")
 
 
 def test_no_module_imports_a_layer_above_its_own():

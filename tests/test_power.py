@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dabi_exp.report.power import (
+from dabi_exp.study.power import (
     Design,
     exact_sign_flip_p,
     power,

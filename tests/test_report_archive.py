@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from test_report_helpers import make_job, results, write_multirun_yaml
 
-from dabi_exp.report.archive import archive_jobs, restore_jobs
+from dabi_exp.study.archive import archive_jobs, restore_jobs
 from dabi_exp.table import main as table_main
 
 
@@ -98,7 +98,7 @@ def _set_code_version(job, version, training=None):
 
 
 def test_a_job_that_ran_uncommitted_code_is_not_archived(tmp_path):
-    from dabi_exp.report.archive import DirtyJobError
+    from dabi_exp.study.archive import DirtyJobError
 
     sweep = _sweep(tmp_path)
     _set_code_version(sweep / "downsample_s0_0", "0.1.0+git.abc1234")

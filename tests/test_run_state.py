@@ -101,7 +101,7 @@ def test_the_training_record_in_config_resolved_is_not_configuration(tmp_path):
 def test_a_job_restored_from_the_study_archive_is_skipped(tmp_path):
     """A fresh clone has the study archive, not outputs/: the archived records of a finished job,
     put back by restore_jobs, are enough for the rerun sweep to skip it."""
-    from dabi_exp.report.archive import archive_jobs, restore_jobs
+    from dabi_exp.study.archive import archive_jobs, restore_jobs
 
     cfg = _job()
     run = tmp_path / "sweep" / "dabi_s0_2"

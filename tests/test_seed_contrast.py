@@ -1,11 +1,11 @@
-"""The planned single contrast over seeds (dabi_exp.report.seed_contrast) and its decision rule."""
+"""The planned single contrast over seeds (dabi_exp.study.seed_contrast) and its decision rule."""
 
 import math
 
 import pytest
 from scipy import stats
 
-from dabi_exp.report.seed_contrast import seed_contrast
+from dabi_exp.study.seed_contrast import seed_contrast
 
 
 def test_six_seeds_all_favouring_a_is_better_with_the_t_interval():

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from dabi_exp.report.study_verdict import PRIMARY
+from dabi_exp.study.study_verdict import PRIMARY
 from dabi_exp.table import main as table_main
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2_contingency
 
-from dabi_exp.report.study_verdict import (PRIMARY, cmh_for, cmh_test, minimum_detectable_difference,
+from dabi_exp.study.study_verdict import (PRIMARY, cmh_for, cmh_test, minimum_detectable_difference,
                                            primary_family)
 
 ROOT = Path(__file__).resolve().parents[1]

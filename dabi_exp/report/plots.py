@@ -121,7 +121,7 @@ def render_budget_curve(curves: dict[str, list[tuple[int, MethodSeeds]]]) -> byt
 
 
 def render_contrast_plot(rows, margin: float) -> bytes:
-    """``rows``: the verdict's family (:class:`dabi_exp.report.study_verdict.FamilyRow`, in the
+    """``rows``: the verdict's family (:class:`dabi_exp.study.study_verdict.FamilyRow`, in the
     plan's order, drawn top to bottom); ``margin``: the equivalence margin in points."""
     if not rows:
         raise ValueError("render_contrast_plot: no contrasts to draw")

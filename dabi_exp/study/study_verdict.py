@@ -18,8 +18,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from dabi_exp.report.power import exact_sign_flip_p
-from dabi_exp.report.seed_contrast import SeedContrast, seed_contrast
+from dabi_exp.study.power import exact_sign_flip_p
+from dabi_exp.study.seed_contrast import SeedContrast, seed_contrast
 from dabi_exp.report.statistics import holm, random_generator
 
 PRIMARY = (("dabi", "forward"), ("dabi", "downsample"), ("forward", "downsample"))

@@ -7,7 +7,7 @@ trials that score it (binomial, ``trials`` per job). :func:`power` simulates tha
 ``n_seeds`` seeds with a true difference ``effect`` and says how often the analysis the plan fixes
 gives the answer it should:
 
-- ``kind="detect"``: the exact two-sided sign-flip p (as :func:`statistics.sign_flip_test`
+- ``kind="detect"``: the exact two-sided sign-flip p (as :func:`dabi_exp.report.statistics.sign_flip_test`
   computes it) is below ``alpha``;
 - ``kind="equivalence"``: the ``1 - 2 alpha`` t-interval of the mean difference lies inside
   ``±margin`` (two one-sided tests), the rule of :func:`seed_contrast.seed_contrast`.
@@ -34,7 +34,7 @@ MAX_SEEDS = 32  # 2**16 sign patterns per half: the exact count stays in memory
 def exact_sign_flip_p(differences: np.ndarray) -> np.ndarray:
     """Exact two-sided sign-flip p for each row of ``differences`` (sims x seeds).
 
-    The same p as :func:`statistics.sign_flip_test` (which asks scipy to enumerate all 2**n
+    The same p as :func:`dabi_exp.report.statistics.sign_flip_test` (which asks scipy to enumerate all 2**n
     patterns, ~10 ms a call at 16 seeds: too slow for thousands of simulated studies), found by
     meeting in the middle: the signed sums of each half of the seeds are enumerated (2**(n/2)
     each) and the patterns whose total reaches the observed |sum| are counted with a sorted
