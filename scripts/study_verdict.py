@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 from dabi_exp.formats.results import result_stages  # noqa: E402
 from dabi_exp.report.discovery import find_runs  # noqa: E402
-from dabi_exp.report.plots import render_contrast_plot  # noqa: E402
+from dabi_exp.study.contrast_plot import render_contrast_plot  # noqa: E402
 from dabi_exp.study.seed_contrast import seed_contrast  # noqa: E402
 from dabi_exp.study.study_verdict import PRIMARY, cmh_for, primary_family  # noqa: E402
 from dabi_exp.util.atomic_io import atomic_write_bytes, atomic_write_text  # noqa: E402

@@ -122,7 +122,7 @@ def test_the_script_draws_the_family_as_a_png_and_refuses_another_suffix(tmp_pat
 
 
 def test_the_contrast_plot_refuses_an_empty_family_and_a_bad_margin():
-    from dabi_exp.report.plots import render_contrast_plot
+    from dabi_exp.study.contrast_plot import render_contrast_plot
 
     rows = primary_family({"dabi": {0: 30.0, 1: 40.0, 2: 35.0}, "forward": {0: 20.0, 1: 25.0, 2: 30.0},
                            "downsample": {0: 10.0, 1: 20.0, 2: 15.0}})

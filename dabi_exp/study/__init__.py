@@ -9,6 +9,7 @@ by ``scripts/`` (``study_verdict.py``, ``power_analysis.py``, ``torque_ablation.
   (better / worse / equivalent within a margin / not resolved);
 - :mod:`.study_verdict`: the second study's primary family of such contrasts, Holm-adjusted, and the
   secondary Cochran–Mantel–Haenszel check stratified by seed (docs/results/study/PLAN.md);
+- :mod:`.contrast_plot`: that family as a picture (the verdict's ``--plot``);
 - :mod:`.power`: how many seeds a paired study needs, simulating its two-level noise;
 - :mod:`.archive`: a sweep's small records copied out (and restored) so the tables re-make from
   the archive alone.
