@@ -6,26 +6,36 @@ functions with composed configs.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
+import torch
 from omegaconf import DictConfig, OmegaConf
 
-from dabi_exp.util.atomic_io import atomic_write_text
 from dabi_exp.augment import Augmenter
+from dabi_exp.data import DabiDataModule
 from dabi_exp.data.settings import DataSettings
+from dabi_exp.evaluation.checkpoints import EvaluationPlan, evaluate_run
+from dabi_exp.evaluation.evaluator import with_demo_recordings
+from dabi_exp.evaluation.placements import check_oracle_supply
+from dabi_exp.evaluation.replay import evaluate_replay
 from dabi_exp.formats.recording import RecordingError, load_dataset
+from dabi_exp.formats.results import RESULTS_RELPATH, load_results
+from dabi_exp.policy.loggers import check_logger_spec
+from dabi_exp.policy.plugin import ModelSpec
+from dabi_exp.policy.protocol import TrainingProtocol, read_training_record
+from dabi_exp.policy.training import TrainingPlan, train_policy
+from dabi_exp.report import run_table
+from dabi_exp.run.run_state import RESUME, SKIP, plan_run, resume_mode
 from dabi_exp.source import prepare_recordings, source_kind
-from dabi_exp.util.targets import instantiate_checked
+from dabi_exp.source.parallel_record import resolve_workers
 from dabi_exp.tasks.seam import Task, check_env_source
-
-if TYPE_CHECKING:
-    from dabi_exp.evaluation.checkpoints import EvaluationPlan
-    from dabi_exp.policy.plugin import ModelSpec
-    from dabi_exp.policy.protocol import TrainingProtocol
-    from dabi_exp.policy.training import TrainingPlan
+from dabi_exp.util.atomic_io import atomic_write_text
+from dabi_exp.util.config_values import check_seed, check_threads
+from dabi_exp.util.targets import instantiate_checked
+from dabi_exp.util.threads import job_threads, launcher_jobs
 
 log = logging.getLogger(__name__)
 
@@ -66,17 +76,8 @@ def check_config(cfg: DictConfig) -> Augmenter:
 def parse_run(cfg: DictConfig) -> RunPlan:
     """Check everything that can be checked before any recording or training starts, and keep
     what was parsed (each part then gets only what it needs)."""
-    from dabi_exp.evaluation.checkpoints import EvaluationPlan
-    from dabi_exp.policy.plugin import ModelSpec
-    from dabi_exp.policy.protocol import TrainingProtocol
-    from dabi_exp.policy.training import TrainingPlan
-    from dabi_exp.run.run_state import resume_mode
-    from dabi_exp.util.config_values import check_seed, check_threads
-
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
-    from dabi_exp.source.parallel_record import resolve_workers
-
     resolve_workers(cfg.get("record_workers", "auto"), 1)  # a bad value fails before any work
     resume_mode(cfg.get("resume", "auto"))
     kind = source_kind(cfg.source)
@@ -89,8 +90,6 @@ def parse_run(cfg: DictConfig) -> RunPlan:
     training = TrainingPlan.from_cfg(cfg, model=model, protocol=protocol)  # ValueError naming trainer.<key>
     data = DataSettings.from_cfg(cfg.data)  # ValueError naming data.<key>
     check_protocol_cfg(data, protocol)  # the validation set the checkpoint rule needs
-    from dabi_exp.policy.loggers import check_logger_spec
-
     check_logger_spec(cfg.get("logger"))  # ValueError naming logger[i]
     # ValueError naming eval.<key> (the eval config, checked once here) or eval.env_source
     evaluation = EvaluationPlan.from_cfg(cfg, task=task, protocol=protocol, split=data.split)
@@ -98,8 +97,6 @@ def parse_run(cfg: DictConfig) -> RunPlan:
         check_env_source(task, evaluation.env_source)
         oracle = model.cls.oracle_keys(model.config)
         if oracle and getattr(augmenter, "trains_policy", True):  # model.oracle_inputs: a sim's true scene
-            from dabi_exp.evaluation.placements import check_oracle_supply
-
             check_oracle_supply(oracle, task.placement(evaluation.env_source, int(cfg.eval.base_seed), 1.0),
                                 task.name)
     return RunPlan(augmenter, task, data, training, evaluation)
@@ -117,8 +114,6 @@ def write_resolved_config(cfg: DictConfig, run_dir: Path) -> Path:
 def record_training_run(cfg: DictConfig, run_dir: Path) -> Path:
     """Add what training actually ran (``training_run``: budget, optimizer steps, epochs) to
     config_resolved.yaml, beside the configuration that asked for it."""
-    from dabi_exp.policy.protocol import read_training_record
-
     record = read_training_record(run_dir)
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["training_run"] = {k: record[k] for k in ("budget", "optimizer_steps", "epochs_run", "epochs_equivalent")}
@@ -139,8 +134,6 @@ def build_datamodule(plan: RunPlan, episodes):
     """The job's data module, as every job builds it, from its plan: the data settings, the
     training seed (the data order), the labels its policy trains on (``label_keys``) and the
     inputs it is given (``oracle_keys``), and the augmenter."""
-    from dabi_exp.data import DabiDataModule
-
     data = plan.data
     return DabiDataModule(episodes, plan.augmenter, chunk_size=data.chunk_size,
                           batch_size=data.batch_size, val_fraction=data.val_fraction,
@@ -155,20 +148,11 @@ def build_datamodule(plan: RunPlan, episodes):
 def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None = None) -> dict | None:
     """Run one job of the study in ``run_dir``; returns the evaluation results (None if skipped).
     ``parallel_jobs``: jobs sharing the machine (default: the running Hydra launcher's n_jobs)."""
-    import torch
-
-    from dabi_exp.policy.training import train_policy
-    from dabi_exp.run.run_state import RESUME, SKIP, plan_run
-    from dabi_exp.util.threads import job_threads, launcher_jobs
-
     run_dir = Path(run_dir)
     route_lightning_logs_through_hydra()
     parsed = parse_run(cfg)
     plan = plan_run(cfg, run_dir)  # ValueError naming the keys when run_dir holds another experiment
     if plan == SKIP:
-        from dabi_exp.report import run_table
-        from dabi_exp.formats.results import RESULTS_RELPATH, load_results
-
         log.info("%s already holds %s for this config: skipping (resume=false trains again)",
                  run_dir, RESULTS_RELPATH)
         print(run_table(run_dir))
@@ -197,13 +181,6 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
     if parsed.task.env is None:
         log.info("task %s has no env: evaluate %s on the robot", parsed.task.name, checkpoint)
         return None
-    from dabi_exp.evaluation.checkpoints import evaluate_run
-    from dabi_exp.report import run_table
-
-    import dataclasses
-
-    from dabi_exp.evaluation.evaluator import with_demo_recordings
-
     # eval.scenes=demos: the trials are this run's own demos
     evaluation = dataclasses.replace(parsed.evaluation, eval=with_demo_recordings(parsed.evaluation.eval, root))
     results = evaluate_run(evaluation, run_dir)  # eval.checkpoint's checkpoint, then eval.curve_steps
@@ -217,9 +194,6 @@ def run_blind_replay(evaluation: EvaluationPlan, eval_enabled: bool, run_dir: Pa
     if not eval_enabled or source_kind(evaluation.env_source) != "sim":
         log.info("augment=replay needs eval.enabled and a simulated env source: nothing to do")
         return None
-    from dabi_exp.evaluation.replay import evaluate_replay
-    from dabi_exp.report import run_table
-
     results = evaluate_replay(episodes, evaluation.env_source, evaluation.eval, run_dir / "eval",
                               method=evaluation.method, seed=evaluation.seed, task=evaluation.task)
     print(run_table(run_dir))
