@@ -19,16 +19,14 @@ import copy
 import logging
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from omegaconf import DictConfig
 
+from dabi_exp.evaluation.evaluator import check_eval_cfg, evaluate_checked_checkpoint
+from dabi_exp.formats.results import write_results
 from dabi_exp.policy.checkpoint_rule import Selected
 from dabi_exp.policy.protocol import TrainingProtocol, read_training_record
-from dabi_exp.formats.results import write_results
-
-if TYPE_CHECKING:
-    from dabi_exp.tasks.seam import Task
+from dabi_exp.tasks.seam import Task, env_source_cfg
 
 log = logging.getLogger(__name__)
 
@@ -91,15 +89,11 @@ class EvaluationPlan:
                  protocol: TrainingProtocol | None = None, split: str | None = None) -> EvaluationPlan:
         """``task``, ``protocol`` and ``split`` (``data.split``): as the pipeline parsed them already;
         None parses them from ``cfg``."""
-        from dabi_exp.tasks.seam import Task, env_source_cfg
-
         # eval.env_source is read only when the job evaluates (eval.enabled=false ignores it)
         evaluates = bool(cfg.eval.get("enabled", True))
         env_source = env_source_cfg(cfg.source, cfg.eval) if evaluates else cfg.source
         task = task or Task.from_cfg(cfg.task)
         if evaluates and task.env is not None:  # checked here, once: evaluate_run trusts the plan
-            from dabi_exp.evaluation.evaluator import check_eval_cfg
-
             check_eval_cfg(cfg.eval, task)
         return cls(task=task, env_source=env_source,
                    eval=cfg.eval, method=_method_of(cfg), seed=int(cfg.get("seed", 0)),
@@ -117,8 +111,6 @@ def _method_of(cfg: DictConfig) -> str | None:
 def evaluate_run(plan: EvaluationPlan, run_dir: str | Path) -> dict:
     """Roll out the primary and the curve checkpoints of ``run_dir``; returns the primary results.
     ``plan``: an :class:`EvaluationPlan`, the job's config parsed once (``EvaluationPlan.from_cfg``)."""
-    from dabi_exp.evaluation.evaluator import evaluate_checked_checkpoint
-
     if not isinstance(plan, EvaluationPlan):
         raise TypeError(f"evaluate_run takes an EvaluationPlan (EvaluationPlan.from_cfg(cfg)), got {type(plan).__name__}")
     if plan.method is None:

@@ -17,13 +17,24 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from dabi_exp.evaluation.lockstep import run_lockstep
 from dabi_exp.evaluation.placements import (  # noqa: F401 - eval_objects, trial_seed: used by importers
-    check_oracle_supply, check_placement_cfg, eval_objects, evaluation_set, trial_seed)
+    check_oracle_supply,
+    check_placement_cfg,
+    eval_objects,
+    evaluation_set,
+    trial_seed,
+)
 from dabi_exp.evaluation.preflight import preflight
 from dabi_exp.evaluation.rollout import run_trial
+from dabi_exp.evaluation.trial_journal import open_journal
 from dabi_exp.evaluation.video import RolloutVideo
 from dabi_exp.formats.results import write_results
 from dabi_exp.tasks.seam import Task, default_task
+from dabi_exp.util import preemption
+from dabi_exp.util.config_values import need_int
+from dabi_exp.util.cpu_clock import CostClock
+from dabi_exp.util.provenance import provenance
 
 log = logging.getLogger(__name__)
 
@@ -68,8 +79,6 @@ def check_eval_cfg(eval_cfg: DictConfig, task: Task | None = None) -> None:
 def check_execution_cfg(eval_cfg: DictConfig, chunk_size: int | None = None) -> None:
     """``eval.execute_k`` (chunk execution) and ``eval.ensemble_last`` (ensembling over the newest
     N chunks): each needs its mode, and (once the policy is known) fits its chunk."""
-    from dabi_exp.util.config_values import need_int
-
     k, last = eval_cfg.get("execute_k"), eval_cfg.get("ensemble_last")
     if k is not None:
         k = need_int(k, "eval.execute_k", 1)
@@ -102,6 +111,7 @@ def make_executor(eval_cfg: DictConfig, chunk_size: int):
     """How a trial turns chunks into actions: ACT's temporal ensembling (over the newest
     ``eval.ensemble_last`` chunks, or all), ``eval.execute_k`` actions of each chunk open loop, or
     (None) the first action of every chunk."""
+    # lazy: dabi_exp.policy loads torch/lightning; real_trials imports this module to score a sheet, which needs neither
     from dabi_exp.policy.inference import ChunkExecutor, TemporalEnsembler
 
     if eval_cfg.temporal_ensemble:
@@ -126,10 +136,12 @@ def evaluate_checked_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, 
                                 out_dir: str | Path, method: str, seed: int, task: Task) -> dict:
     """:func:`evaluate_checkpoint` for an ``eval_cfg`` already checked against ``task`` (an
     :class:`~dabi_exp.evaluation.checkpoints.EvaluationPlan` is checked when it is parsed)."""
+    # lazy: dabi_exp.policy loads torch/lightning; real_trials imports this module to score a sheet, which needs neither
     from dabi_exp.policy.checkpoints import sha256_of, verify_checksum
     from dabi_exp.policy.inference import load_policy
 
     if eval_cfg.get("via_server"):  # the policy in a server process, the sim as the robot (hil.py)
+        # lazy: hil imports this module (a cycle), and torch through dabi_exp.policy
         from dabi_exp.evaluation.hil import evaluate_via_server
 
         return evaluate_via_server(checkpoint, source_cfg, eval_cfg, out_dir, method, seed, task=task)
@@ -143,8 +155,6 @@ def evaluate_checked_checkpoint(checkpoint: str | Path, source_cfg: DictConfig, 
 
 
 def eval_envs(eval_cfg: DictConfig) -> int:
-    from dabi_exp.util.config_values import need_int
-
     return int(need_int(eval_cfg.get("envs", 1), "eval.envs", 1))
 
 
@@ -207,8 +217,6 @@ class _Evaluation:
 
     def check_preemption(self) -> None:
         """A preemption signal stops the evaluation here, every finished trial journaled."""
-        from dabi_exp.util import preemption
-
         preemption.check(f"{len(self.entries)} of {len(self.specs)} trials are journaled in "
                          f"{self.out_dir / 'trials'}")
 
@@ -217,8 +225,6 @@ def set_up_evaluation(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_
                       method: str, seed: int, checkpoint: str, task: Task,
                       weights_id: str | None) -> _Evaluation:
     """The env, the evaluation set, the journal and the results header; nothing rolled out yet."""
-    from dabi_exp.util.provenance import provenance
-
     check_execution_cfg(eval_cfg, int(policy.chunk_size))
     out_dir = Path(out_dir)
     env = make_eval_env(task, source_cfg, eval_cfg)
@@ -237,8 +243,6 @@ def set_up_evaluation(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_
              for t in plan]
     journal, finished = None, {}
     if weights_id is not None:
-        from dabi_exp.evaluation.trial_journal import open_journal
-
         journal, finished = open_journal(out_dir, {"weights": weights_id, "method": method, "seed": int(seed),
                                                    "task": task.name}, source_cfg, eval_cfg, len(specs))
     return _Evaluation(
@@ -261,8 +265,6 @@ def run_trials(ev: _Evaluation, trial_runner=None) -> None:
     call per camera step), else one at a time (``trial_runner``, default :func:`run_trial`).
     Either way each finished trial goes through the same steps: recorded (and journaled),
     counted on the progress bar, then a preemption check."""
-    from dabi_exp.evaluation.lockstep import run_lockstep
-
     env, plan, policy, task = ev.envs[0], ev.plan, ev.policy, ev.task
     if ev.oracle_inputs and plan:  # refused before any trial where there is no true scene to read
         check_oracle_supply(ev.oracle_inputs, plan[0].placement, task.name)
@@ -370,8 +372,6 @@ def run_evaluation(policy, source_cfg: DictConfig, eval_cfg: DictConfig, out_dir
     each finished trial is journaled as it ends and a rerun rolls out only the trials the journal
     lacks; without it every trial runs. ``trial_runner`` (default :func:`run_trial`, same
     arguments) runs one trial: ``eval.via_server`` passes its own."""
-    from dabi_exp.util.cpu_clock import CostClock
-
     clock = CostClock().start()
     task = task or default_task()
     ev = set_up_evaluation(policy, source_cfg, eval_cfg, out_dir, method, seed, checkpoint, task, weights_id)

@@ -30,8 +30,12 @@ from dabi_exp.deploy.client import PolicyClient
 from dabi_exp.deploy.execution import ExecutionSettings
 from dabi_exp.deploy.limits import CommandLimits
 from dabi_exp.deploy.robot_loop import LoopSettings, RobotLoop
+from dabi_exp.deploy.server_process import ServerProcess
+from dabi_exp.evaluation.evaluator import run_evaluation
 from dabi_exp.evaluation.rollout import TrialRun
-from dabi_exp.formats.results import STAGES
+from dabi_exp.formats.results import STAGES, write_results
+from dabi_exp.policy.checkpoints import sha256_of, verify_checksum
+from dabi_exp.tasks.seam import default_task
 from dabi_exp.util.atomic_io import atomic_write_text
 
 log = logging.getLogger(__name__)
@@ -113,12 +117,6 @@ def evaluate_via_server(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg
     process started here with this evaluation's settings and stopped at the end. ``eval_cfg`` is
     checked already (``evaluate_checkpoint`` dispatches here after checking it)."""
     import torch
-
-    from dabi_exp.deploy.server_process import ServerProcess
-    from dabi_exp.evaluation.evaluator import run_evaluation
-    from dabi_exp.formats.results import write_results
-    from dabi_exp.policy.checkpoints import sha256_of, verify_checksum
-    from dabi_exp.tasks.seam import default_task
 
     task = task or default_task()  # eval_cfg is checked against it already (evaluate_checkpoint)
     settings = loop_settings(eval_cfg)

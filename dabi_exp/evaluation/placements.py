@@ -18,6 +18,9 @@ from dataclasses import dataclass
 
 from omegaconf import DictConfig
 
+from dabi_exp.formats.recording import episode_dirs
+from dabi_exp.tasks.seam import LEGACY_TASK, default_task, packaged_task
+
 
 def check_placement_cfg(eval_cfg: DictConfig) -> None:
     ps = eval_cfg.get("placement_seed")
@@ -46,8 +49,6 @@ def object_number(name: str | None) -> int:
     stable whatever eval.objects lists); another task's object gets a stable number from its name."""
     import zlib
 
-    from dabi_exp.tasks.seam import LEGACY_TASK, packaged_task
-
     if name is None:
         return 0
     names = packaged_task(LEGACY_TASK).object_names
@@ -74,8 +75,6 @@ def evaluation_set(source_cfg: DictConfig, eval_cfg: DictConfig, seed: int,
     """Every (object, trial) of a run in order (``objects``, default ``eval.objects`` of the task,
     Put-in-Drawer when none is given), with its seed and the placement the task's
     ``sim.placements`` hook records for it (None for a task without one)."""
-    from dabi_exp.tasks.seam import default_task
-
     task = task or default_task()
     scale = float(eval_cfg.get("placement_range", 1.0))
     if objects is None:
@@ -103,8 +102,6 @@ def demo_scenes(recordings_root) -> list[tuple[str, int]]:
     from pathlib import Path
 
     import yaml
-
-    from dabi_exp.formats.recording import episode_dirs
 
     root = Path(str(recordings_root))
     dirs = episode_dirs(root) if root.is_dir() else []

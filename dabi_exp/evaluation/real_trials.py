@@ -32,7 +32,13 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from dabi_exp.deploy.client import PolicyClient
+from dabi_exp.deploy.limits import CommandLimits
+from dabi_exp.deploy.robot_loop import RobotLoop
+from dabi_exp.deploy.server_process import ServerProcess
+from dabi_exp.evaluation.evaluator import make_eval_env
 from dabi_exp.evaluation.placements import eval_objects, trial_seed
+from dabi_exp.evaluation.trial_journal import open_journal
 from dabi_exp.formats.results import write_results
 from dabi_exp.util.atomic_io import atomic_write_text
 
@@ -232,12 +238,8 @@ class _SimRobot:
     def __init__(self, checkpoint, source_cfg, eval_cfg, out_dir: Path, method: str, seed: int, task) -> None:
         import torch
 
-        from dabi_exp.deploy.client import PolicyClient
+        # lazy: loads torch/lightning (dabi_exp.policy); scoring from a sheet or the terminal needs neither
         from dabi_exp.deploy.execution import ExecutionSettings
-        from dabi_exp.deploy.limits import CommandLimits
-        from dabi_exp.deploy.robot_loop import RobotLoop
-        from dabi_exp.deploy.server_process import ServerProcess
-        from dabi_exp.evaluation.evaluator import make_eval_env
         from dabi_exp.evaluation.hil import loop_settings, server_start_timeout
 
         self.eval_cfg, self.task = eval_cfg, task
@@ -263,6 +265,7 @@ class _SimRobot:
         self.stall_steps = round(float(stall) * camera_hz) if stall else None
 
     def run(self, trial: RealTrial):
+        # lazy: loads torch/lightning (dabi_exp.policy); scoring from a sheet or the terminal needs neither
         from dabi_exp.evaluation.hil import run_trial_via_server
 
         return run_trial_via_server(self.loop, self.env, trial.object_name, trial.seed, self.max_steps,
@@ -281,7 +284,7 @@ def score_real_trials(checkpoint: str | Path, source_cfg, eval_cfg: DictConfig, 
     """Walk the trial list (module docstring), write ``out_dir/results.json`` and
     ``out_dir/scores.csv``; returns the results dict. ``input_fn``/``print_fn``: the terminal
     (default ``input``/``print``, looked up at call time)."""
-    from dabi_exp.evaluation.trial_journal import open_journal
+    # lazy: loads torch/lightning (dabi_exp.policy); scoring from a sheet or the terminal needs neither
     from dabi_exp.policy.checkpoints import sha256_of, verify_checksum
 
     t0, cpu0 = time.perf_counter(), os.times()
@@ -321,6 +324,7 @@ def score_real_trials(checkpoint: str | Path, source_cfg, eval_cfg: DictConfig, 
                 if sim is not None:
                     outcome, aborted = sim.run(t)
                     if aborted:
+                        # lazy: loads torch/lightning (dabi_exp.policy); scoring from a sheet or the terminal needs neither
                         from dabi_exp.evaluation.hil import ServerLost
 
                         raise ServerLost(f"the policy server at {sim.endpoint} stopped answering in trial "

@@ -23,10 +23,15 @@ import numpy as np
 from omegaconf import DictConfig
 from tqdm import tqdm
 
-from dabi_exp.evaluation.placements import evaluation_set
+from dabi_exp.evaluation.evaluator import check_eval_cfg, make_eval_env, trial_record
+from dabi_exp.evaluation.placements import eval_objects, evaluation_set
 from dabi_exp.evaluation.rollout import run_trial
+from dabi_exp.evaluation.trial_journal import open_journal
 from dabi_exp.formats.recording import Episode
 from dabi_exp.formats.results import write_results
+from dabi_exp.tasks.seam import default_task
+from dabi_exp.util import preemption
+from dabi_exp.util.provenance import provenance
 
 log = logging.getLogger(__name__)
 
@@ -76,13 +81,6 @@ def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: D
                     out_dir: str | Path, method: str, seed: int, task=None) -> dict:
     """Replay ``episodes`` on the evaluation set in the task's env (default: Put-in-Drawer) and
     write ``out_dir/results.json``."""
-    from dabi_exp.evaluation.evaluator import check_eval_cfg, make_eval_env, trial_record
-    from dabi_exp.evaluation.placements import eval_objects
-    from dabi_exp.evaluation.trial_journal import open_journal
-    from dabi_exp.util import preemption
-    from dabi_exp.util.provenance import provenance
-    from dabi_exp.tasks.seam import default_task
-
     task = task or default_task()
     check_eval_cfg(eval_cfg, task)
     objects = eval_objects(eval_cfg, task)
