@@ -12,8 +12,16 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from dabi_exp.evaluation.evaluator import evaluate_checkpoint, with_demo_recordings
+from dabi_exp.evaluation.real_trials import score_real_trials
 from dabi_exp.formats.recording import RecordingError
+from dabi_exp.report import run_table
+from dabi_exp.source.prepare import prepare_recordings
+from dabi_exp.tasks.seam import Task, check_env_source, env_source_cfg
+from dabi_exp.util import preemption
 from dabi_exp.util.config_dir import CONF_DIR
+from dabi_exp.util.config_values import check_seed, check_threads
+from dabi_exp.util.threads import job_threads, launcher_jobs
 
 log = logging.getLogger(__name__)
 
@@ -34,11 +42,6 @@ def training_seed(trained: DictConfig | None, given) -> int:
 
 
 def evaluate(cfg: DictConfig) -> dict:
-    from dabi_exp.evaluation.evaluator import evaluate_checkpoint
-    from dabi_exp.report import run_table
-    from dabi_exp.tasks.seam import Task, check_env_source, env_source_cfg
-    from dabi_exp.util.config_values import check_seed, check_threads
-
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
     checkpoint = Path(str(cfg.checkpoint)).expanduser()
@@ -60,14 +63,9 @@ def evaluate(cfg: DictConfig) -> dict:
     check_env_source(task, source_cfg)  # e.g. a source=real run: eval.env_source=sim
     import torch
 
-    from dabi_exp.util.threads import job_threads, launcher_jobs
-
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
     eval_cfg = cfg.eval
     if str(eval_cfg.get("scenes", "fixed")) == "demos" and not eval_cfg.get("demo_recordings"):
-        from dabi_exp.evaluation.evaluator import with_demo_recordings
-        from dabi_exp.source.prepare import prepare_recordings
-
         # the demos the policy trained on: its run's source, recorded (or found) in the cache
         trained_source = trained.source if trained is not None else cfg.source
         eval_cfg = with_demo_recordings(eval_cfg, prepare_recordings(trained_source, cfg.cache_dir, task=task))
@@ -81,14 +79,8 @@ def evaluate(cfg: DictConfig) -> dict:
 def score_real(cfg: DictConfig, checkpoint: Path, source_cfg, task, out_dir: Path, method: str) -> dict:
     """``eval=real``: the trial list scored at the terminal or from ``eval.sheet``
     (:mod:`dabi_exp.evaluation.real_trials`), then this run's table."""
-    from dabi_exp.evaluation.real_trials import score_real_trials
-    from dabi_exp.report import run_table
-    from dabi_exp.tasks.seam import check_env_source, env_source_cfg
-
     if cfg.eval.get("robot", "external") == "sim" and cfg.eval.get("sheet") is None:
         import torch
-
-        from dabi_exp.util.threads import job_threads, launcher_jobs
 
         source_cfg = env_source_cfg(source_cfg, cfg.eval)
         check_env_source(task, source_cfg)
@@ -100,8 +92,6 @@ def score_real(cfg: DictConfig, checkpoint: Path, source_cfg, task, out_dir: Pat
 
 @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from dabi_exp.util import preemption
-
     preemption.install()  # SIGTERM/SIGUSR1/SIGUSR2: stop between trials, exit for requeue
     try:
         evaluate(cfg)

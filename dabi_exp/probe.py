@@ -19,8 +19,12 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
+from dabi_exp.formats.recording import RecordingError, load_dataset
+from dabi_exp.source.prepare import prepare_recordings, source_kind
+from dabi_exp.tasks.seam import Task, default_task, describe_footprint
 from dabi_exp.util.atomic_io import atomic_write_text
 from dabi_exp.util.config_dir import CONF_DIR
+from dabi_exp.util.config_values import need_int
 
 log = logging.getLogger(__name__)
 PROBE_NAME = "probe.json"
@@ -40,11 +44,9 @@ def run_of(checkpoint: Path) -> Path:
 def probe_run(checkpoint: Path, recordings: Path | None = None) -> dict:
     from omegaconf import OmegaConf
 
+    # lazy: torch/lightning (dabi_exp.policy), not loaded for the app's --help or a config error
     from dabi_exp.evaluation.probe import probe_policy
     from dabi_exp.policy.inference import load_policy
-    from dabi_exp.formats.recording import load_dataset
-    from dabi_exp.source.prepare import prepare_recordings, source_kind
-    from dabi_exp.tasks.seam import Task, default_task
 
     checkpoint = Path(checkpoint)
     run_dir = run_of(checkpoint)
@@ -69,8 +71,6 @@ def probe_run(checkpoint: Path, recordings: Path | None = None) -> dict:
 def describe(result: dict) -> str:
     lines = []
     if "pixel_footprint" in result:
-        from dabi_exp.tasks.seam import describe_footprint
-
         lines.append(describe_footprint(result["pixel_footprint"]))
     lp, sw = result["linear_probe"], result["image_swap"]
     lines.append(f"linear probe of object_xy from the visual features: R2 = {lp['r2']:.3f} "
@@ -91,8 +91,6 @@ def describe(result: dict) -> str:
 def probe(cfg: DictConfig) -> dict:
     import torch
 
-    from dabi_exp.util.config_values import need_int
-
     torch.set_num_threads(need_int(cfg.threads, "threads", 1))
     checkpoint = Path(str(cfg.checkpoint)).expanduser()
     result = probe_run(checkpoint, Path(str(cfg.recordings)).expanduser() if cfg.recordings else None)
@@ -105,8 +103,6 @@ def probe(cfg: DictConfig) -> dict:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="probe", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from dabi_exp.formats.recording import RecordingError
-
     try:
         probe(cfg)
     except (ValueError, RecordingError) as e:
