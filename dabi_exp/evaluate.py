@@ -12,11 +12,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from dabi_exp.evaluation.evaluator import evaluate_checkpoint, with_demo_recordings
-from dabi_exp.evaluation.real_trials import score_real_trials
 from dabi_exp.formats.recording import RecordingError
-from dabi_exp.report import run_table
-from dabi_exp.source.prepare import prepare_recordings
 from dabi_exp.tasks.seam import Task, check_env_source, env_source_cfg
 from dabi_exp.util import preemption
 from dabi_exp.util.config_dir import CONF_DIR
@@ -42,6 +38,10 @@ def training_seed(trained: DictConfig | None, given) -> int:
 
 
 def evaluate(cfg: DictConfig) -> dict:
+    # lazy: the evaluation stack (about 100 modules) would slow the app's --help and config errors
+    from dabi_exp.evaluation.evaluator import evaluate_checkpoint
+    from dabi_exp.report import run_table
+
     check_seed(cfg.get("seed", 0))
     check_threads(cfg.get("threads", "auto"))
     checkpoint = Path(str(cfg.checkpoint)).expanduser()
@@ -66,6 +66,10 @@ def evaluate(cfg: DictConfig) -> dict:
     torch.set_num_threads(job_threads(cfg.get("threads", "auto"), launcher_jobs()))
     eval_cfg = cfg.eval
     if str(eval_cfg.get("scenes", "fixed")) == "demos" and not eval_cfg.get("demo_recordings"):
+        # lazy, as in evaluate() above
+        from dabi_exp.evaluation.evaluator import with_demo_recordings
+        from dabi_exp.source.prepare import prepare_recordings
+
         # the demos the policy trained on: its run's source, recorded (or found) in the cache
         trained_source = trained.source if trained is not None else cfg.source
         eval_cfg = with_demo_recordings(eval_cfg, prepare_recordings(trained_source, cfg.cache_dir, task=task))
@@ -79,6 +83,10 @@ def evaluate(cfg: DictConfig) -> dict:
 def score_real(cfg: DictConfig, checkpoint: Path, source_cfg, task, out_dir: Path, method: str) -> dict:
     """``eval=real``: the trial list scored at the terminal or from ``eval.sheet``
     (:mod:`dabi_exp.evaluation.real_trials`), then this run's table."""
+    # lazy: the evaluation stack (about 100 modules) would slow the app's --help and config errors
+    from dabi_exp.evaluation.real_trials import score_real_trials
+    from dabi_exp.report import run_table
+
     if cfg.eval.get("robot", "external") == "sim" and cfg.eval.get("sheet") is None:
         import torch
 

@@ -19,8 +19,6 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
-from dabi_exp.formats.recording import RecordingError, load_dataset
-from dabi_exp.source.prepare import prepare_recordings, source_kind
 from dabi_exp.tasks.seam import Task, default_task, describe_footprint
 from dabi_exp.util.atomic_io import atomic_write_text
 from dabi_exp.util.config_dir import CONF_DIR
@@ -44,9 +42,11 @@ def run_of(checkpoint: Path) -> Path:
 def probe_run(checkpoint: Path, recordings: Path | None = None) -> dict:
     from omegaconf import OmegaConf
 
-    # lazy: torch/lightning (dabi_exp.policy), not loaded for the app's --help or a config error
+    # lazy: torch/lightning (dabi_exp.policy), and cv2 (formats.recording), not loaded for --help
     from dabi_exp.evaluation.probe import probe_policy
+    from dabi_exp.formats.recording import load_dataset
     from dabi_exp.policy.inference import load_policy
+    from dabi_exp.source.prepare import prepare_recordings, source_kind
 
     checkpoint = Path(checkpoint)
     run_dir = run_of(checkpoint)
@@ -103,6 +103,8 @@ def probe(cfg: DictConfig) -> dict:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="probe", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    from dabi_exp.formats.recording import RecordingError  # lazy: loads cv2, which --help need not
+
     try:
         probe(cfg)
     except (ValueError, RecordingError) as e:
