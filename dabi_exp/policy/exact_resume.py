@@ -44,6 +44,9 @@ import torch
 from torch.utils.data import DataLoader, RandomSampler, Sampler, SequentialSampler
 
 from dabi_exp.data.sampling import EpisodicSampler
+from dabi_exp.policy import checkpoints
+from dabi_exp.policy.checkpoints import TMP_PREFIX, TMP_SUFFIX
+from dabi_exp.util import preemption
 
 log = logging.getLogger(__name__)
 
@@ -237,21 +240,15 @@ class CadenceCheckpoint(pl.Callback):
     previous checkpoint (the temp file is removed on resume)."""
 
     def __init__(self, path, every: int | None):
-        from .checkpoints import TMP_PREFIX, TMP_SUFFIX
-
         self.path, self.every = Path(path), every
         self.pending = self.path.with_name(f"{TMP_PREFIX}{self.path.name}.pending{TMP_SUFFIX}")
         self._has_pending = False
         self.saved_step: int | None = None
 
     def due(self, trainer) -> bool:
-        from dabi_exp.util import preemption
-
         return bool(preemption.requested()) or bool(self.every and trainer.global_step % self.every == 0)
 
     def on_train_start(self, trainer, pl_module) -> None:
-        from dabi_exp.util import preemption
-
         preemption.install()  # over Lightning's SIGTERM handler (restored when fit ends)
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
@@ -261,17 +258,13 @@ class CadenceCheckpoint(pl.Callback):
         self._has_pending = True
 
     def publish_pending(self, trainer) -> None:
-        from .checkpoints import publish
-
         if self._has_pending:
-            if trainer.is_global_zero:
-                publish(self.pending, self.path)
+            if trainer.is_global_zero:  # checkpoints.publish looked up now: tests wrap it
+                checkpoints.publish(self.pending, self.path)
             self._has_pending = False
             self.saved_step = trainer.global_step
 
     def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
-        from dabi_exp.util import preemption
-
         self.publish_pending(trainer)
         # stop only where last.ckpt holds this very state: published just now, or written by
         # ModelCheckpoint at the validation that just ended; else train on to this batch's end
