@@ -11,27 +11,23 @@ import sys
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from dabi_exp.run.pipeline import run_pipeline
 from dabi_exp.formats.recording import RecordingError
+from dabi_exp.run.job_process import run_job_process
+from dabi_exp.run.pipeline import run_pipeline
+from dabi_exp.util import preemption
 from dabi_exp.util.config_dir import CONF_DIR
+from dabi_exp.util.threads import launcher_jobs
 
 log = logging.getLogger(__name__)
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from dabi_exp.util import preemption
-
     hc = HydraConfig.get()
     try:
         if hc.mode.name == "MULTIRUN":  # a killed job must fail alone (see dabi_exp.run.job_process)
-            from omegaconf import OmegaConf
-
-            from dabi_exp.run.job_process import run_job_process
-            from dabi_exp.util.threads import launcher_jobs
-
             run_job_process(cfg, hc.runtime.output_dir, launcher_jobs(),
                             OmegaConf.select(hc, "job_logging.handlers.file.filename"))
         else:

@@ -22,7 +22,12 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from dabi_exp.formats.recording import RecordingError
 from dabi_exp.report.discovery import JOB_ERROR_NAME
+from dabi_exp.run import slurm_job
+from dabi_exp.run.pipeline import run_pipeline
+from dabi_exp.util import preemption
+from dabi_exp.util.preemption import REQUEUE_EXIT, SIGNALS
 
 log = logging.getLogger(__name__)
 
@@ -62,8 +67,6 @@ def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | N
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     cmd = [sys.executable, "-m", "dabi_exp.run.job_process", str(cfg_file), str(run_dir),
            str(parallel_jobs or 0), str(log_file or ""), str(err_file)]
-    from dabi_exp.util.preemption import REQUEUE_EXIT, SIGNALS
-
     proc = subprocess.Popen(cmd, env=env)
     # A preemption signal to this (launcher) process goes to the job process, which checkpoints and
     # exits with REQUEUE_EXIT; only then does the launcher's own handler (submitit's requeue) run.
@@ -102,8 +105,6 @@ def run_job_process(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | N
         requeue = _submitit_requeue_signal()
         if requeue is not None and not received:
             os.kill(os.getpid(), requeue)
-        from dabi_exp.run import slurm_job
-
         if slurm_job.requeued_by_slurm():
             # Slurm requeued it (scontrol requeue, a requeueing preemption, a lost node) and runs
             # it again: exit with no result, so that submitit's driver waits for the requeued job
@@ -142,10 +143,6 @@ def _child(cfg_file: str, run_dir: str, parallel_jobs: str, log_file: str, err_f
     for h in handlers:
         h.setFormatter(fmt)
         root.addHandler(h)
-    from dabi_exp.util import preemption
-    from dabi_exp.run.pipeline import run_pipeline
-    from dabi_exp.formats.recording import RecordingError
-
     preemption.install()  # SIGTERM/SIGUSR1/SIGUSR2: checkpoint, then exit with REQUEUE_EXIT
 
     def fail(msg: str) -> None:
