@@ -10,6 +10,11 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from dabi_exp.policy.checkpoints import verify_checksum
+from dabi_exp.policy.inference import load_policy
+from dabi_exp.util.config_values import check_threads
+from dabi_exp.util.threads import job_threads
+
 from .execution import ExecutionSettings
 from .server import PolicyServer, ServeSettings, policy_spec
 
@@ -36,11 +41,6 @@ def execution_of(cfg: DictConfig, trained: DictConfig | None, explicit: set[str]
 
 def server_from_cfg(cfg: DictConfig, explicit: set[str] = frozenset()) -> PolicyServer:
     import torch
-
-    from dabi_exp.policy.checkpoints import verify_checksum
-    from dabi_exp.policy.inference import load_policy
-    from dabi_exp.util.threads import job_threads
-    from dabi_exp.util.config_values import check_threads
 
     check_threads(cfg.get("threads", "auto"))
     checkpoint = Path(str(cfg.checkpoint)).expanduser()
