@@ -15,8 +15,19 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+from dabi_exp.formats.lerobot_export import export_lerobot
+from dabi_exp.formats.lerobot_import import import_lerobot
+from dabi_exp.formats.recording import RecordingError, load_dataset, write_dataset_info
+from dabi_exp.formats.ros2 import (
+    ConvertError,
+    Ros2Options,
+    dataset_rates,
+    describe,
+    find_bags,
+    read_bag,
+    write_bag_episode,
+)
 from dabi_exp.util.atomic_io import atomic_directory
-from dabi_exp.formats.ros2 import ConvertError
 
 __all__ = ["ConvertError", "convert", "staged_directory"]
 
@@ -35,16 +46,6 @@ def staged_directory(root: Path):
 
 
 def _ros2_to_recording(cfg, dest: Path) -> list[str]:
-    from dabi_exp.formats.ros2 import (
-        Ros2Options,
-        dataset_rates,
-        describe,
-        find_bags,
-        read_bag,
-        write_bag_episode,
-    )
-    from dabi_exp.formats.recording import RecordingError, load_dataset, write_dataset_info
-
     opts = Ros2Options.from_cfg(cfg.input)
     bags = find_bags(opts.path)
     lines = [f"input=ros2: {len(bags)} bag(s) under {opts.path} (stamps: {opts.stamp})"]
@@ -71,14 +72,10 @@ def _ros2_to_recording(cfg, dest: Path) -> list[str]:
 
 
 def _lerobot_to_recording(cfg, dest: Path) -> list[str]:
-    from dabi_exp.formats.lerobot_import import import_lerobot
-
     return import_lerobot(cfg.input, dest)
 
 
 def _recording_to_lerobot(cfg, recording: Path, dest: Path) -> list[str]:
-    from dabi_exp.formats.lerobot_export import export_lerobot
-
     return export_lerobot(recording, dest, cfg.output, cfg.export, cfg.export.get("window"))
 
 
