@@ -30,7 +30,13 @@ commit it ran. A job cut off mid-run is resumed bit-exactly by the rerun (exact 
 its checkpoint is gone, trained again from scratch; it is archived only once it has finished.
 
 CPU seconds are those of the sweep's processes (``getrusage(RUSAGE_CHILDREN)``), so they count
-every job's work whatever ran in parallel.
+every job's work whatever ran in parallel. On a Slurm cluster (``--set hydra/launcher=slurm_cpu``,
+or ``slurm``) the sweep's process only submits and waits: the jobs run under Slurm, and a seed's
+CPU is what its jobs' own cost records say they spent (``training.json`` ``cpu_seconds`` plus each
+evaluation's ``timing.cpu_seconds``), counting the jobs this run finished.
+
+    python scripts/run_study.py table2_equal --seeds 0 1 --set hydra/launcher=slurm_cpu \
+        hydra.launcher.partition=cpu
 
 Two seeds can run side by side, one job at a time each, so that a seed's last long job does not
 leave a core idle (``DABI_JOBS=1`` gives each sweep one job; the study's jobs pin one torch thread,
@@ -49,6 +55,7 @@ import argparse
 import contextlib
 import csv
 import io
+import json
 import os
 import resource
 import subprocess
@@ -90,6 +97,33 @@ def write_cost(path: Path, rows: list[dict]) -> None:
 def children_cpu() -> float:
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
     return ru.ru_utime + ru.ru_stime
+
+
+def on_slurm(overrides: list[str]) -> bool:
+    """Whether the overrides send the sweep's jobs to Slurm (``hydra/launcher=slurm*``)."""
+    for o in overrides:
+        key, _, value = o.partition("=")
+        if key.lstrip("+~") == "hydra/launcher" and value.startswith("slurm"):
+            return True
+    return False
+
+
+def jobs_cpu_seconds(sweep_dir: Path, since: float) -> float:
+    """CPU seconds the jobs of ``sweep_dir`` record for themselves (training.json ``cpu_seconds``
+    and results.json ``timing.cpu_seconds``), for the records written at or after ``since``
+    (epoch s): the jobs this run trained or evaluated, not the ones it found finished."""
+    total = 0.0
+    for path in sorted(Path(sweep_dir).rglob("training.json")) + sorted(Path(sweep_dir).rglob("results.json")):
+        if ".submitit" in path.parts or path.stat().st_mtime < since:
+            continue
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        cpu = data.get("cpu_seconds") if path.name == "training.json" else (data.get("timing") or {}).get("cpu_seconds")
+        if isinstance(cpu, (int, float)):
+            total += float(cpu)
+    return total
 
 
 def run_seed(protocol: str, seed: int, sweep_dir: Path, overrides: list[str]) -> tuple[int, float, float]:
@@ -172,7 +206,10 @@ def main(argv: list[str] | None = None) -> int:
             if restored:
                 print(f"seed {seed}: {len(restored)} finished job(s) restored from {archived} "
                       f"({', '.join(p.name for p in restored)}); the sweep skips them", flush=True)
+        started = time.time()
         rc, wall, cpu = run_seed(args.protocol, seed, sweep_dir, overrides)
+        if on_slurm(overrides):  # the jobs ran under Slurm, not as this process's children
+            cpu = jobs_cpu_seconds(sweep_dir, started)
         # the study's archive lock (a flock on <sweeps>/<name>/.sweep.lock, waited for): another
         # run_study of the same study, on other seeds, archives only after this one
         with contextlib.closing(acquire(args.sweeps / name, wait_s=3600.0)):

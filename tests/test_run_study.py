@@ -202,3 +202,32 @@ def test_runs_side_by_side_archive_one_at_a_time_and_keep_every_row(tmp_path):
         assert sorted(int(r["seed"]) for r in csv.DictReader(f)) == [0, 1, 2, 3, 4]
     assert sorted(p.name for p in (out / "table2_x" / "runs").iterdir()) == [f"seed{s}" for s in range(5)]
     assert (out / "table2_x" / "summary.csv").read_text().count("dabi") >= 1
+
+
+def test_on_slurm_a_seed_costs_what_its_jobs_record(tmp_path):
+    """Under hydra/launcher=slurm* the jobs are not this process's children: the seed's CPU is the
+    sum of the jobs' own cost records (training + evaluation), for the jobs this run finished."""
+    import json
+    import os
+
+    rs = load_script()
+    assert rs.on_slurm(["a=1", "hydra/launcher=slurm_cpu"]) and not rs.on_slurm(["hydra/launcher=local"])
+
+    def fake_sweep(protocol, seed, sweep_dir, overrides):
+        old = make_job(sweep_dir, f"forward_s{seed}_0", [f"augment=forward", f"seed={seed}"],
+                       results("forward", seed, {"foam_ball": [5, 5]}))
+        (old / "training.json").write_text(json.dumps({"cpu_seconds": 999.0}))
+        for path in (old / "training.json", old / "eval" / "results.json"):  # found finished: not this run's
+            os.utime(path, (1, 1))
+        job = make_job(sweep_dir, f"dabi_s{seed}_1", [f"augment=dabi", f"seed={seed}"],
+                       {**results("dabi", seed, {"foam_ball": [5, 5]}), "timing": {"cpu_seconds": 30.5}})
+        (job / "training.json").write_text(json.dumps({"cpu_seconds": 100.0}))
+        return 0, 12.0, 0.4  # the submitting process itself barely spends any CPU
+
+    rs.run_seed = fake_sweep
+    out = tmp_path / "study"
+    assert rs.main(["table2_x", "--seeds", "0", "--out", str(out), "--sweeps", str(tmp_path / "sweeps"),
+                    "--set", "hydra/launcher=slurm_cpu"]) == 0
+    with open(out / "table2_x" / "cost.csv", newline="") as f:
+        cost = list(csv.DictReader(f))
+    assert [(r["seed"], r["cpu_s"]) for r in cost] == [("0", "130")]

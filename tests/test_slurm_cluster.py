@@ -257,3 +257,27 @@ def test_a_cancelled_job_is_named_and_a_rerun_submits_only_it(tmp_path, env):
     # the table's problems section lists nothing now (it always has the heading)
     problems = (sweep / "table2.md").read_text().split("### Failed or missing jobs, errored trials", 1)[1]
     assert problems.strip() == "None.", problems
+
+
+def test_run_study_submits_each_seed_to_slurm_and_archives_it(tmp_path, env):
+    """scripts/run_study.py with the Slurm launcher: each seed's sweep is submitted and waited
+    for, its finished jobs archived, costed from their own records and tabled, as locally."""
+    from dabi_exp.util.provenance import code_version
+
+    if code_version().endswith("-dirty"):
+        pytest.skip("scripts/run_study.py refuses a checkout with uncommitted changes (commit, then run this)")
+    out, sweeps = tmp_path / "study", tmp_path / "sweeps"
+    cmd = [sys.executable, "scripts/run_study.py", "table2_smoke", "--seeds", "0", "1", "--methods", "downsample",
+           "--out", str(out), "--sweeps", str(sweeps),
+           "--set", *LAUNCHER, "hydra.launcher.timeout_min=30", "eval.objects=[foam_ball]"]
+    log = tmp_path / "run_study.log"
+    text = finish(start(cmd, env, log), log)
+    assert "Traceback" not in text, text[-4000:]
+    assert len(submitted(text)) == 2, text[-3000:]  # one Slurm job per seed
+    cost = read_csv(out / "table2_smoke" / "cost.csv")
+    assert [(r["seed"], r["jobs"], r["tabled"], r["returncode"]) for r in cost] == [("0", "1", "1", "0"),
+                                                                                ("1", "1", "1", "0")]
+    assert all(float(r["cpu_s"]) > 1 for r in cost)  # the jobs' own records, not the submitting process's
+    assert (out / "table2_smoke" / "runs" / "seed1" / "downsample_s1_0" / "eval" / "results.json").is_file()
+    summary = {r["method"]: r for r in read_csv(out / "table2_smoke" / "summary.csv")}
+    assert summary["downsample"]["seeds"] == "2"
