@@ -259,6 +259,44 @@ def test_a_cancelled_job_is_named_and_a_rerun_submits_only_it(tmp_path, env):
     assert problems.strip() == "None.", problems
 
 
+def test_a_node_drained_mid_job_lets_it_finish_and_a_rerun_finishes_what_waited(tmp_path, env):
+    """`scontrol update state=drain` while the first job of two runs: it finishes, the second
+    waits (ReqNodeNotAvail) until it is cancelled, the table names it, and after the node is
+    resumed the rerun submits only it."""
+    node = subprocess.run(["sinfo", "-h", "-o", "%N"], check=True, capture_output=True, text=True,
+                          timeout=20).stdout.split()[0]
+    sweep = tmp_path / "sweep"
+    log = tmp_path / "sweep.log"
+    args = ["augment=dabi", "seed=0,1", "trainer.max_steps=600", "eval.objects=[foam_ball]"]
+    proc = start(sweep_cmd(sweep, *args), env, log)
+    try:
+        first, second = wait_for(lambda: submitted(log.read_text()), timeout=120)
+        wait_for(lambda: metrics_rows(sweep / "dabi_s0_0") >= 2)
+        subprocess.run(["scontrol", "update", f"nodename={node}", "state=drain", "reason=dabi-test"],
+                       check=True, timeout=60)
+
+        def first_done_second_waits():
+            """the first job completed and the second waits for a node"""
+            out = subprocess.run(["squeue", "-h", "--array", "-j", second, "-o", "%T %r"], capture_output=True,
+                                 text=True, timeout=20).stdout.split()
+            waits_for_node = out[:1] == ["PENDING"] and any(w in " ".join(out) for w in ("ReqNodeNotAvail", "Resources"))
+            return job_state(first) == "COMPLETED" and waits_for_node and out
+
+        wait_for(first_done_second_waits, timeout=600)
+        subprocess.run(["scancel", second], check=True, timeout=60)
+        finish(proc, log)
+    finally:
+        subprocess.run(["scontrol", "update", f"nodename={node}", "state=resume"], check=False, timeout=60)
+    assert proc.returncode != 0
+    table = (sweep / "table2.md").read_text()
+    assert "dabi_s1_1" in table and f"Slurm job {second}" in table, table
+    log2 = tmp_path / "rerun.log"
+    text = finish(start(sweep_cmd(sweep, *args), env, log2), log2)
+    assert "Traceback" not in text, text[-4000:]
+    assert len(submitted(text)) == 1 and text.count("finished already") == 1, text[-3000:]
+    assert {r["method"]: r for r in read_csv(sweep / "summary.csv")}["dabi"]["seeds"] == "2"
+
+
 def test_run_study_submits_each_seed_to_slurm_and_archives_it(tmp_path, env):
     """scripts/run_study.py with the Slurm launcher: each seed's sweep is submitted and waited
     for, its finished jobs archived, costed from their own records and tabled, as locally."""
