@@ -279,7 +279,8 @@ def test_a_node_drained_mid_job_lets_it_finish_and_a_rerun_finishes_what_waited(
             """the first job completed and the second waits for a node"""
             out = subprocess.run(["squeue", "-h", "--array", "-j", second, "-o", "%T %r"], capture_output=True,
                                  text=True, timeout=20).stdout.split()
-            waits_for_node = out[:1] == ["PENDING"] and any(w in " ".join(out) for w in ("ReqNodeNotAvail", "Resources"))
+            # squeue's reason: "ReqNodeNotAvail", or spelt out ("Nodes required for job are DOWN, DRAINED ...")
+            waits_for_node = out[:1] == ["PENDING"] and any(w in " ".join(out) for w in ("ReqNodeNotAvail", "DRAINED"))
             return job_state(first) == "COMPLETED" and waits_for_node and out
 
         wait_for(first_done_second_waits, timeout=600)
