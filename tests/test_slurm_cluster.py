@@ -289,8 +289,9 @@ def test_a_node_drained_mid_job_lets_it_finish_and_a_rerun_finishes_what_waited(
     finally:
         subprocess.run(["scontrol", "update", f"nodename={node}", "state=resume"], check=False, timeout=60)
     assert proc.returncode != 0
-    table = (sweep / "table2.md").read_text()
-    assert "dabi_s1_1" in table and f"Slurm job {second}" in table, table
+    # it never started, so it has no run dir: the table names it by its overrides
+    problems = (sweep / "table2.md").read_text().split("### Failed or missing jobs, errored trials", 1)[1]
+    assert "seed=1" in problems and "no job dir (not started" in problems, problems
     log2 = tmp_path / "rerun.log"
     text = finish(start(sweep_cmd(sweep, *args), env, log2), log2)
     assert "Traceback" not in text, text[-4000:]
