@@ -18,5 +18,5 @@ def test_the_committed_quick_tables_are_remade_exactly(tmp_path, capsys):
         assert (tmp_path / name).read_text() == (QUICK / name).read_text(), name
     totals = {line.split(",")[0]: float(line.split(",")[3])
               for line in (QUICK / "summary.csv").read_text().splitlines()[1:]}
-    # the README's figures: 5, 3 and 2 of 24 trials
-    assert {k: round(v, 1) for k, v in totals.items()} == {"downsample": 20.8, "dabi": 12.5, "replay": 8.3}
+    # the README's figures: 7, 6 and 2 of 24 trials
+    assert {k: round(v, 1) for k, v in totals.items()} == {"downsample": 29.2, "dabi": 25.0, "replay": 8.3}

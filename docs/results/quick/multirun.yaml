@@ -6,7 +6,7 @@ hydra:
     subdir: ${hydra:runtime.choices.augment}_s${seed}_${hydra.job.num}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
-    n_jobs: 2
+    n_jobs: ${oc.decode:${oc.env:DABI_JOBS,2}}
     backend: loky
     prefer: processes
     require: null
@@ -147,12 +147,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/quickclone
+    cwd: /tmp/fresh
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/quickclone/conf
+    - path: /tmp/fresh/conf
       schema: file
       provider: main
     - path: ''
@@ -372,16 +372,19 @@ augment:
   copies: ${window.copies}
   stride: ${window.stride}
   extra: ${window.extra}
+  off_slot: ${window.off_slot}
   _target_: dabi_exp.augment.Dabi
 window:
   ratio: auto
   copies: auto
   stride: 1
   extra: after
+  off_slot: refuse
 model:
   name: bi_act_seeing
   _target_: dabi_exp.policy.BiActLightningModule
-  chunk_size: 50
+  chunk_size: 30
+  action_stride: 5
   lr: 0.0002
   weight_decay: 0.0001
   kl_weight: 10.0
@@ -464,9 +467,22 @@ eval:
   max_seconds: 30
   temporal_ensemble: true
   ensemble_m: 0.01
+  ensemble_last: null
+  execute_k: null
+  scenes: fixed
+  demo_recordings: null
+  follower_force: true
   video_trials: []
   device: cpu
   envs: 8
+  via_server: false
+  server: null
+  hil:
+    start_timeout_s: 300.0
+    answer_timeout_s: 30.0
+    watchdog_periods: 2
+    abort_periods: 4
+    limits: null
 seed: 0
 method: ${hydra:runtime.choices.augment}
 cache_dir: ${oc.env:DABI_CACHE,${hydra:runtime.cwd}/outputs/cache}

@@ -189,15 +189,18 @@ task:
 augment:
   _target_: dabi_exp.augment.Downsample
   ratio: auto
+  off_slot: refuse
 window:
   ratio: auto
   copies: auto
   stride: 1
   extra: after
+  off_slot: refuse
 model:
   name: bi_act_seeing
   _target_: dabi_exp.policy.BiActLightningModule
-  chunk_size: 50
+  chunk_size: 30
+  action_stride: 5
   lr: 0.0002
   weight_decay: 0.0001
   kl_weight: 10.0
@@ -280,19 +283,32 @@ eval:
   max_seconds: 30
   temporal_ensemble: true
   ensemble_m: 0.01
+  ensemble_last: null
+  execute_k: null
+  scenes: fixed
+  demo_recordings: null
+  follower_force: true
   video_trials: []
   device: cpu
   envs: 8
+  via_server: false
+  server: null
+  hil:
+    start_timeout_s: 300.0
+    answer_timeout_s: 30.0
+    watchdog_periods: 2
+    abort_periods: 4
+    limits: null
 seed: 0
 method: downsample
-cache_dir: /work/quickclone/outputs/cache
+cache_dir: /tmp/fresh/outputs/cache
 threads: 1
 record_workers: auto
 logger:
 - csv
 resume: auto
 data:
-  chunk_size: 50
+  chunk_size: 30
   batch_size: 8
   val_fraction: 0.0
   split_seed: 1234
