@@ -79,10 +79,17 @@ def demos_digest(episodes: list[Episode]) -> str:
 
 def evaluate_replay(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: DictConfig,
                     out_dir: str | Path, method: str, seed: int, task=None) -> dict:
-    """Replay ``episodes`` on the evaluation set in the task's env (default: Put-in-Drawer) and
-    write ``out_dir/results.json``."""
+    """Replay ``episodes`` on the evaluation set in the task's env (default: the config's default
+    task) and write ``out_dir/results.json``; ``eval_cfg`` is checked first."""
     task = task or default_task()
     check_eval_cfg(eval_cfg, task)
+    return replay_checked(episodes, source_cfg, eval_cfg, out_dir, method, seed, task)
+
+
+def replay_checked(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: DictConfig,
+                   out_dir: str | Path, method: str, seed: int, task) -> dict:
+    """:func:`evaluate_replay` for an ``eval_cfg`` already checked against ``task`` (an
+    :class:`~dabi_exp.evaluation.checkpoints.EvaluationPlan` is checked when it is parsed)."""
     objects = eval_objects(eval_cfg, task)
     if not episodes:
         raise ValueError("blind replay: no demos to replay")

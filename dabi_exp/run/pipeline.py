@@ -20,7 +20,7 @@ from dabi_exp.data.settings import DataSettings
 from dabi_exp.evaluation.checkpoints import EvaluationPlan, evaluate_run
 from dabi_exp.evaluation.evaluator import with_demo_recordings
 from dabi_exp.evaluation.placements import check_oracle_supply
-from dabi_exp.evaluation.replay import evaluate_replay
+from dabi_exp.evaluation.replay import replay_checked
 from dabi_exp.formats.recording import RecordingError, load_dataset
 from dabi_exp.formats.results import RESULTS_RELPATH, load_results
 from dabi_exp.policy.loggers import check_logger_spec
@@ -194,7 +194,8 @@ def run_blind_replay(evaluation: EvaluationPlan, eval_enabled: bool, run_dir: Pa
     if not eval_enabled or source_kind(evaluation.env_source) != "sim":
         log.info("augment=replay needs eval.enabled and a simulated env source: nothing to do")
         return None
-    results = evaluate_replay(episodes, evaluation.env_source, evaluation.eval, run_dir / "eval",
-                              method=evaluation.method, seed=evaluation.seed, task=evaluation.task)
+    # the plan checked the eval config when it was parsed
+    results = replay_checked(episodes, evaluation.env_source, evaluation.eval, run_dir / "eval",
+                             method=evaluation.method, seed=evaluation.seed, task=evaluation.task)
     print(run_table(run_dir))
     return results
