@@ -57,6 +57,9 @@ def build_policy(args):
         shape = (int(cfg.source.image.height), int(cfg.source.image.width))
         stats = {"state_mean": np.zeros(15, np.float32), "state_std": np.ones(15, np.float32),
                  "action_mean": np.zeros(15, np.float32), "action_std": np.ones(15, np.float32)}
+        aux = list(cfg.model.get("aux_targets") or []) if float(cfg.model.get("aux_weight", 0)) > 0 else []
+        if aux:  # a training-only head (the placement labels are xy pairs); a served call never runs it
+            stats["label_mean"], stats["label_std"] = np.zeros(2 * len(aux), np.float32), np.ones(2 * len(aux), np.float32)
         module = ModelSpec.from_cfg(cfg.model, check_files=False).build(cameras, shape, stats)
         policy = InferencePolicy(module, device=args.device)
     return policy, float(cfg.source.robot_hz), float(cfg.source.camera_hz), cfg.eval
