@@ -26,6 +26,7 @@ state_dropout: 0.0        # share of training samples whose state token is repla
 state_input: true         # false: no state token at all (images only)
 state_channels: [angle, velocity, torque]  # follower quantities given; the others read as their mean
 action_weights: {angle: 1.0, velocity: 1.0, torque: 1.0}  # L1 weight per leader quantity (equal = the plain mean)
+torque_contact_weight: 0.0  # c: torque elements' L1 weight x (1 + c*min(|z|, 3)), z the normalised target (0 = off)
 use_cvae: true            # false: no style encoder, z = 0, no KL
 aux_targets: []           # meta.yaml labels a training-only head predicts from the visual tokens
 aux_weight: 0.0           # its loss weight (0 = no head)

@@ -254,6 +254,27 @@ def weighted_masked_l1(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.T
     return ((pred - target).abs() * valid * weights).sum() / denom
 
 
+TORQUE_CONTACT_CLIP = 3.0  # |z| past 3 SD counts as 3: one spike must not outweigh the batch
+
+
+def contact_weights(target: torch.Tensor, base: torch.Tensor, torque: torch.Tensor, c: float) -> torch.Tensor:
+    """Per-element loss weights [B, k, action_dim] for ``model.torque_contact_weight``: ``base``
+    [action_dim] everywhere, times 1 + c*min(|target|, 3) on the torque elements (``torque`` a
+    [action_dim] 0/1 mask); ``target`` is the normalised action, so |target| is how far a torque is
+    from its mean in SDs, large at grip and contact."""
+    boost = 1.0 + c * target.abs().clamp_max(TORQUE_CONTACT_CLIP) * torque
+    return base * boost
+
+
+def elementwise_masked_l1(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor,
+                          weights: torch.Tensor) -> torch.Tensor:
+    """:func:`weighted_masked_l1` with a weight per element ``weights`` [B, k, action_dim]: the
+    weighted mean over the un-padded elements."""
+    valid = (~is_pad.bool()).unsqueeze(-1).to(pred.dtype)
+    w = weights * valid
+    return ((pred - target).abs() * w).sum() / w.sum().clamp_min(1e-12)
+
+
 def kl_divergence(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
     """KL(N(mu, sigma^2) || N(0, 1)) summed over latent dims, mean over the batch (as ACT)."""
     return (-0.5 * (1 + logvar - mu.pow(2) - logvar.exp())).sum(-1).mean()

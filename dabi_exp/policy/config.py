@@ -76,6 +76,11 @@ class BiActConfig:
     # pulling the network are the hard-to-predict velocity and torque; the grasp needs the angles.
     # All 1.0 (the default) is the original loss, bit for bit; train/l1 is always the plain mean.
     action_weights: dict[str, float] = field(default_factory=lambda: {q: 1.0 for q in STATE_QUANTITIES})
+    # Torque that grips: each leader-torque element's L1 weight is scaled by 1 + c*min(|z|, 3),
+    # z its normalised target, so the large torques of grip and contact pull the network harder
+    # than the near-mean torques of free motion (the grip rides on the predicted torque through
+    # the four-channel controller). 0 (the default) is the loss without it, bit for bit.
+    torque_contact_weight: float = 0.0
     # The CVAE style encoder and its KL term; false trains a plain deterministic transformer (z = 0).
     use_cvae: bool = True
     # Training-only auxiliary head predicting these per-episode labels (meta.yaml keys holding a
@@ -98,6 +103,8 @@ class BiActConfig:
         out = asdict(self)
         if not out["oracle_inputs"]:  # off: the checkpoint's hyper-parameters as before the option
             out.pop("oracle_inputs")
+        if not out["torque_contact_weight"]:  # likewise
+            out.pop("torque_contact_weight")
         return out
 
     @property
@@ -182,6 +189,11 @@ class BiActConfig:
         need(self.action_dim % len(STATE_QUANTITIES) == 0 or self.equal_action_weights,
              "action_weights", f"needs model.action_dim={self.action_dim} to be {len(STATE_QUANTITIES)} "
              "blocks (angle, velocity, torque per joint) to weight quantities")
+        need(_is_num(self.torque_contact_weight) and self.torque_contact_weight >= 0, "torque_contact_weight",
+             "must be >= 0")
+        need(self.action_dim % len(STATE_QUANTITIES) == 0 or not self.torque_contact_weight,
+             "torque_contact_weight", f"needs model.action_dim={self.action_dim} to be {len(STATE_QUANTITIES)} "
+             "blocks (angle, velocity, torque per joint) to find the torques")
         need(isinstance(self.use_cvae, bool), "use_cvae", "must be true or false")
         need(_is_num(self.aux_weight) and self.aux_weight >= 0, "aux_weight", "must be >= 0")
         need(isinstance(self.aux_targets, (list, tuple)) and all(isinstance(k, str) and k for k in self.aux_targets),

@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from .bi_act import BiActModel, kl_divergence, masked_l1, weighted_masked_l1
+from .bi_act import (BiActModel, contact_weights, elementwise_masked_l1, kl_divergence, masked_l1,
+                     weighted_masked_l1)
 from .config import STATE_QUANTITIES, BiActConfig
 from .normalizer import Normalizer
 from .plugin import PolicyModule
@@ -82,6 +83,12 @@ class BiActLightningModule(PolicyModule):
             per = cfg.action_dim // len(STATE_QUANTITIES)
             weights = torch.tensor([cfg.action_weights[q] for q in STATE_QUANTITIES]).repeat_interleave(per)
             self.register_buffer("action_weight", weights, persistent=False)
+        if cfg.torque_contact_weight:  # which action elements are leader torques, and the base weights
+            per = cfg.action_dim // len(STATE_QUANTITIES)
+            is_torque = torch.tensor([q == "torque" for q in STATE_QUANTITIES]).repeat_interleave(per).float()
+            base = torch.tensor([cfg.action_weights[q] for q in STATE_QUANTITIES]).repeat_interleave(per)
+            self.register_buffer("torque_mask", is_torque, persistent=False)
+            self.register_buffer("base_action_weight", base, persistent=False)
         self.optimizer_options: dict[str, Any] = {}  # e.g. {"fused": True} (trainer.fused_optimizer)
         # (Schedule, total optimizer steps) set by train_policy; None = constant learning rates
         self.lr_schedule = None
@@ -129,7 +136,11 @@ class BiActLightningModule(PolicyModule):
         pred, mu, logvar = out[:3]
         l1 = masked_l1(pred.float(), actions, is_pad)
         kl = kl_divergence(mu.float(), logvar.float()) if mu is not None else torch.zeros((), device=l1.device)
-        if self.cfg.equal_action_weights:  # the original loss: no weighting op, bit for bit
+        if self.cfg.torque_contact_weight:
+            weights = contact_weights(actions, self.base_action_weight, self.torque_mask,
+                                      float(self.cfg.torque_contact_weight))
+            loss = elementwise_masked_l1(pred.float(), actions, is_pad, weights) + self.cfg.kl_weight * kl
+        elif self.cfg.equal_action_weights:  # the original loss: no weighting op, bit for bit
             loss = l1 + self.cfg.kl_weight * kl
         else:
             loss = weighted_masked_l1(pred.float(), actions, is_pad, self.action_weight)
