@@ -93,6 +93,9 @@ class AugmentedDataset(Dataset):
             self.label_stats = label_stats or {"label_mean": raw.mean(0).astype(np.float32),
                                                "label_std": np.maximum(raw.std(0), 1e-6).astype(np.float32)}
             self.labels = ((raw - self.label_stats["label_mean"]) / self.label_stats["label_std"]).astype(np.float32)
+        # a frozen encoder's cached points per (episode, camera): float32 [frames, K, 2], served as
+        # `image_points` in place of `images` once set (use_frame_points; model.backbone.pretrain)
+        self.frame_points: list[dict[str, np.ndarray]] | None = None
         self.oracle_keys = list(oracle_keys)
         self.oracle: np.ndarray | None = None  # float32 [episodes, L], raw (meta.yaml units)
         self.oracle_stats: dict[str, np.ndarray] | None = None
@@ -102,6 +105,19 @@ class AugmentedDataset(Dataset):
             self.oracle_stats = oracle_stats or {
                 "oracle_mean": raw.mean(0).astype(np.float32),
                 "oracle_std": np.maximum(raw.std(0), ORACLE_MIN_STD).astype(np.float32)}
+
+    def use_frame_points(self, points: Sequence[dict[str, np.ndarray]]) -> None:
+        """Serve ``image_points`` float32 [n_cams, K, 2] (each camera frame's cached points, the
+        frame the sample pairs) instead of ``images`` from now on. ``points``: per episode, per
+        camera, one row per recorded frame of that camera."""
+        if len(points) != len(self.episodes):
+            raise ValueError(f"use_frame_points: {len(points)} episodes of points for {len(self.episodes)} episodes")
+        for ep, per_cam in zip(self.episodes, points):
+            for name in self.camera_names:
+                if name not in per_cam or len(per_cam[name]) != len(ep.cameras[name].frames):
+                    raise ValueError(f"use_frame_points: episode {ep.name} camera {name!r} needs one row per "
+                                     f"frame ({len(ep.cameras[name].frames)})")
+        self.frame_points = list(points)
 
     def _check_cameras(self) -> tuple[int, int]:
         shapes = set()
@@ -151,12 +167,17 @@ class AugmentedDataset(Dataset):
         is_pad = robot_idx < 0
         actions = ep.leader[np.maximum(robot_idx, 0)]
         actions[is_pad] = 0.0
-        images = np.stack([ep.cameras[n].frames[self.camera_frame[e][n][i]] for n in self.camera_names])
         state = ep.follower[plan[i]].copy()
         if self.state_transform is not None:
             state = self.state_transform(state, int(e), int(c), int(i))
+        if self.frame_points is not None:
+            seen = {"image_points": torch.from_numpy(np.stack([self.frame_points[e][n][self.camera_frame[e][n][i]]
+                                                               for n in self.camera_names]))}
+        else:
+            images = np.stack([ep.cameras[n].frames[self.camera_frame[e][n][i]] for n in self.camera_names])
+            seen = {"images": torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))}
         item = {
-            "images": torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))),
+            **seen,
             "state": torch.from_numpy(state),
             "actions": torch.from_numpy(actions),
             "is_pad": torch.from_numpy(is_pad),
@@ -176,7 +197,11 @@ class AugmentedDataset(Dataset):
         n, k = len(rows), self.chunk_size
         h, w = self.image_shape
         first = self.episodes[0]
-        images = np.empty((n, len(self.camera_names), 3, h, w), dtype=np.uint8)
+        if self.frame_points is not None:
+            points = np.empty((n, len(self.camera_names), *self.frame_points[0][self.camera_names[0]].shape[1:]),
+                              dtype=np.float32)
+        else:
+            images = np.empty((n, len(self.camera_names), 3, h, w), dtype=np.uint8)
         state = np.empty((n, first.follower.shape[1]), dtype=first.follower.dtype)
         actions = np.empty((n, k, first.leader.shape[1]), dtype=first.leader.dtype)
         is_pad = np.empty((n, k), dtype=bool)
@@ -197,8 +222,13 @@ class AugmentedDataset(Dataset):
                 for j, c, i in zip(sel, copy, frame):
                     state[j] = self.state_transform(state[j].copy(), int(e), int(c), int(i))
             for c, name in enumerate(self.camera_names):
-                images[sel, c] = ep.cameras[name].frames[self.camera_frame[e][name][frame]].transpose(0, 3, 1, 2)
-        out = {"images": torch.from_numpy(images), "state": torch.from_numpy(state),
+                if self.frame_points is not None:
+                    points[sel, c] = self.frame_points[e][name][self.camera_frame[e][name][frame]]
+                else:
+                    images[sel, c] = ep.cameras[name].frames[self.camera_frame[e][name][frame]].transpose(0, 3, 1, 2)
+        seen = {"image_points": torch.from_numpy(points)} if self.frame_points is not None \
+            else {"images": torch.from_numpy(images)}
+        out = {**seen, "state": torch.from_numpy(state),
                "actions": torch.from_numpy(actions), "is_pad": torch.from_numpy(is_pad)}
         if self.labels is not None:
             out["labels"] = torch.from_numpy(self.labels[rows[:, 0]])

@@ -112,6 +112,11 @@ class BiActModel(nn.Module):
         if self.oracle_dim:
             self.oracle_proj = nn.Linear(self.oracle_dim, d)
             self.oracle_pos = nn.Embedding(1, d)
+        # model.backbone.pretrain=spatial_autoencoder: the frozen encoder's own feature points
+        # (spatial_autoencoder.py), read straight off the backbone; built last, like the oracle's
+        self.pretrained_points = cfg.backbone.pretrain == "spatial_autoencoder"
+        if self.pretrained_points:
+            self.sae_keypoints = SpatialSoftmax(self.backbone.out_channels, cfg.keypoints)
         self._pos_cache: dict[tuple, torch.Tensor] = {}
         self.channels_last = False  # backbone input in NHWC (trainer.channels_last)
 
@@ -133,13 +138,31 @@ class BiActModel(nn.Module):
         tokens, pos, _ = self._encode_images(images)
         return tokens, pos
 
+    def _normalised(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 [N, 3, H, W] -> the backbone's float input."""
+        x = images.float().div_(255.0)
+        x = (x - self.image_mean) / self.image_std
+        return x.contiguous(memory_format=torch.channels_last) if self.channels_last else x
+
+    def keypoints_of(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 [N, 3, H, W] -> the pretrained encoder's feature points (x, y) [N, K, 2]
+        (``model.backbone.pretrain``; what the feature cache holds per frame)."""
+        xy, _ = self.sae_keypoints(self.backbone(self._normalised(images)))
+        return xy
+
+    def point_tokens(self, xy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The pretrained encoder's points [B, n, K, 2] -> (tokens [B, n*K, d], positions, xy [B, n*K, 2])."""
+        b, n, k = xy.shape[:3]
+        flat = xy.reshape(b, n * k, 2).to(self.keypoint_xy_proj.weight.dtype)
+        return self.keypoint_xy_proj(flat), self.keypoint_pos.weight[: n * k].unsqueeze(0), flat
+
     def _encode_images(self, images: torch.Tensor):
         """encode_images plus the keypoints' (x, y) [B, n*K, 2] (None for grid tokens)."""
         b, n = images.shape[:2]
-        x = images.reshape(b * n, *images.shape[2:]).float().div_(255.0)
-        x = (x - self.image_mean) / self.image_std
-        if self.channels_last:
-            x = x.contiguous(memory_format=torch.channels_last)
+        if self.pretrained_points:
+            flat = images.reshape(b * n, *images.shape[2:])
+            return self.point_tokens(self.keypoints_of(flat).reshape(b, n, self.cfg.keypoints, 2))
+        x = self._normalised(images.reshape(b * n, *images.shape[2:]))
         feat = self.input_proj(self.backbone(x))  # [B*n, d, h, w]
         if self.cfg.image_tokens == "keypoints":
             xy, pooled = self.keypoints(feat)  # [B*n, K, 2], [B*n, K, d]
@@ -172,13 +195,18 @@ class BiActModel(nn.Module):
         is_pad: torch.Tensor | None = None,
         return_aux: bool = False,
         oracle: torch.Tensor | None = None,
+        image_points: torch.Tensor | None = None,
     ):
         """Returns (normalised actions [B, k, action_dim], mu, logvar); mu/logvar None without
         actions or with ``use_cvae`` off. ``return_aux`` appends the auxiliary head's output
         [B, aux_dim] (training only; needs a model built with ``aux_dim``). ``oracle``: the
         normalised oracle vector [B, oracle_dim], required by (and only by) a model built with
-        ``oracle_dim``."""
+        ``oracle_dim``. ``image_points``: the pretrained encoder's cached points [B, n, K, 2] in
+        place of ``images`` (``model.backbone.pretrain`` only; images may then be None)."""
         b = state.shape[0]
+        if image_points is not None and not self.pretrained_points:
+            raise ValueError("BiActModel: image_points are the cache of model.backbone.pretrain; this model "
+                             "has no pretrained encoder")
         if self.oracle_dim:
             if oracle is None:
                 raise ValueError(f"BiActModel: model.oracle_inputs={list(self.cfg.oracle_inputs)} needs the "
@@ -196,7 +224,10 @@ class BiActModel(nn.Module):
         else:
             mu = logvar = None
             z = torch.zeros(b, self.cfg.latent_dim, device=state.device, dtype=state.dtype)
-        img_tokens, img_pos = self.encode_images(images)
+        if image_points is not None:
+            img_tokens, img_pos, _ = self.point_tokens(image_points)
+        else:
+            img_tokens, img_pos = self.encode_images(images)
         state_token = self.state_token(state)
         if self.oracle_dim:  # [z, state, oracle, images]; never dropped (state_dropout is the state's)
             src = torch.cat([self.latent_out_proj(z).unsqueeze(1), state_token.unsqueeze(1),

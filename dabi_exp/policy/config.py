@@ -16,6 +16,8 @@ BACKBONES = ("resnet18", "small_cnn")
 from dabi_exp.formats.recording import QUANTITIES as STATE_QUANTITIES  # angle, velocity, torque
 
 IMAGE_TOKENS = ("grid", "keypoints")
+PRETRAIN = ("none", "spatial_autoencoder")
+PRETRAIN_KEYS = ("pretrain", "pretrain_steps", "pretrain_batch", "pretrain_lr", "pretrain_shift")
 
 
 @dataclass
@@ -24,6 +26,17 @@ class BackboneConfig:
     weights: str | None = None  # local torchvision ResNet-18 state-dict file (resnet18 only)
     lr: float = 1e-5  # learning rate of the backbone's parameter group
     channels: list[int] = field(default_factory=lambda: [32, 64, 96, 128])  # small_cnn stages
+    # A frozen self-supervised encoder (policy/spatial_autoencoder.py): `spatial_autoencoder`
+    # pretrains the backbone and a spatial softmax of `keypoints` points on the run's own training
+    # frames (each camera's frame redrawn, grey at 12x16, from its points), freezes them, caches
+    # every frame's points once, and trains the policy on the cached points. `none` (the default)
+    # is the backbone trained with the policy, bit for bit. Needs small_cnn, keypoints tokens and
+    # no image_shift (the cache holds the recorded frames).
+    pretrain: str = "none"
+    pretrain_steps: int = 3000   # optimizer steps of the autoencoder
+    pretrain_batch: int = 64     # frames per camera per step
+    pretrain_lr: float = 1e-3    # Adam
+    pretrain_shift: int = 2      # px of random input shift while pretraining (the target unshifted)
 
 
 @dataclass
@@ -105,6 +118,9 @@ class BiActConfig:
             out.pop("oracle_inputs")
         if not out["torque_contact_weight"]:  # likewise
             out.pop("torque_contact_weight")
+        if out["backbone"]["pretrain"] == "none":  # likewise
+            for key in PRETRAIN_KEYS:
+                out["backbone"].pop(key)
         return out
 
     @property
@@ -214,6 +230,21 @@ class BiActConfig:
                  "backbone.channels", "must be a non-empty list of positive integers")
             need(self.backbone.weights in (None, ""), "backbone.weights",
                  "is only supported for backbone.name=resnet18")
+        bb = self.backbone
+        need(bb.pretrain in PRETRAIN, "backbone.pretrain", f"must be one of {list(PRETRAIN)}")
+        for key in ("pretrain_steps", "pretrain_batch"):
+            value = getattr(bb, key)
+            need(isinstance(value, int) and not isinstance(value, bool) and value >= 1, f"backbone.{key}",
+                 "must be an integer >= 1")
+        need(_is_num(bb.pretrain_lr) and bb.pretrain_lr > 0, "backbone.pretrain_lr", "must be > 0")
+        need(isinstance(bb.pretrain_shift, int) and not isinstance(bb.pretrain_shift, bool) and bb.pretrain_shift >= 0,
+             "backbone.pretrain_shift", "must be an integer >= 0 (pixels)")
+        if bb.pretrain != "none":
+            need(bb.name == "small_cnn", "backbone.pretrain", "needs model.backbone.name=small_cnn")
+            need(self.image_tokens == "keypoints", "backbone.pretrain",
+                 "needs model.image_tokens=keypoints (the encoder's feature points are the image tokens)")
+            need(self.image_shift == 0, "backbone.pretrain",
+                 f"needs model.image_shift=0 (the cache holds the recorded frames; got image_shift={self.image_shift})")
         if self.backbone.weights in ("",):
             self.backbone.weights = None
         if self.backbone.weights is not None:

@@ -7,7 +7,10 @@ precision (``trainer.precision=bf16-mixed``) and gradient clipping are the Train
 
 from __future__ import annotations
 
+import logging
+import time
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,7 +22,10 @@ from .config import STATE_QUANTITIES, BiActConfig
 from .normalizer import Normalizer
 from .plugin import PolicyModule
 from .schedule import attach_schedule
+from .spatial_autoencoder import frame_keypoints, pretrain_spatial_autoencoder
 from .training_inputs import perturb_training_inputs
+
+log = logging.getLogger(__name__)
 
 
 class BiActLightningModule(PolicyModule):
@@ -123,16 +129,52 @@ class BiActLightningModule(PolicyModule):
         oracle = torch.as_tensor(oracle).float()
         return self.normalizer.normalize_oracle(oracle) if self.oracle_dim else oracle
 
+    # -- before the first step ---------------------------------------------------------------
+    def prepare_training_data(self, datamodule, resume_from: Path | None = None) -> dict | None:
+        """``model.backbone.pretrain``: pretrain the encoder on the training episodes' frames (or,
+        resuming, take its frozen weights from ``resume_from``), freeze it, and hand the data
+        module's datasets every frame's cached points. Returns training.json's ``pretrain`` record
+        (None with the option off: nothing is done, nothing drawn)."""
+        if not self.model.pretrained_points:
+            return None
+        bb = self.cfg.backbone
+        train_set = datamodule.train_dataset
+        if resume_from is not None:  # the frozen encoder is the checkpoint's: no second pretraining
+            state = torch.load(resume_from, map_location="cpu", weights_only=True)["state_dict"]
+            encoder = {k: v for k, v in state.items() if k.startswith(("model.backbone.", "model.sae_keypoints."))}
+            self.load_state_dict(encoder, strict=False)
+            for p in (*self.model.backbone.parameters(), *self.model.sae_keypoints.parameters()):
+                p.requires_grad_(False)
+            record = {"method": bb.pretrain, "resumed_from": str(resume_from)}
+        else:
+            frames = {name: [ep.cameras[name].frames for ep in train_set.episodes] for name in train_set.camera_names}
+            record = pretrain_spatial_autoencoder(self.model, frames, bb.pretrain_steps, bb.pretrain_batch,
+                                                  bb.pretrain_lr, bb.pretrain_shift)
+        cpu0 = time.process_time()
+        self.model.eval()
+        for dataset in (train_set, datamodule.val_dataset):
+            if dataset is not None:
+                dataset.use_frame_points([{name: frame_keypoints(self.model, ep.cameras[name].frames)
+                                           for name in dataset.camera_names} for ep in dataset.episodes])
+        self.model.train()
+        record["cache_frames"] = int(sum(len(ep.cameras[n].frames) for ep in train_set.episodes
+                                         for n in train_set.camera_names))
+        record["cache_cpu_seconds"] = round(time.process_time() - cpu0, 3)
+        log.info("Frozen encoder: %d training frames' points cached in %.1f CPU s", record["cache_frames"],
+                 record["cache_cpu_seconds"])
+        return record
+
     # -- loss -------------------------------------------------------------------------------
     def compute_loss(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         state = self.normalizer.normalize_state(batch["state"].float())
         actions = self.normalizer.normalize_action(batch["actions"].float())
         is_pad = batch["is_pad"].bool()
-        images = batch["images"]
+        images = batch.get("images")  # None where the dataset serves a frozen encoder's cached points
         if self.training:  # training_inputs.py: no draw when off, so defaults stay bit-identical
             images, state = perturb_training_inputs(images, state, self.cfg.state_noise, self.cfg.image_shift)
         aux = self.model.aux_head is not None and "labels" in batch
-        out = self.model(images, state, actions, is_pad, return_aux=aux, oracle=self._oracle(batch.get("oracle")))
+        out = self.model(images, state, actions, is_pad, return_aux=aux, oracle=self._oracle(batch.get("oracle")),
+                         image_points=batch.get("image_points"))
         pred, mu, logvar = out[:3]
         l1 = masked_l1(pred.float(), actions, is_pad)
         kl = kl_divergence(mu.float(), logvar.float()) if mu is not None else torch.zeros((), device=l1.device)

@@ -60,6 +60,13 @@ class PolicyModule(pl.LightningModule):
         ``predict_actions`` takes ``oracle=``); none by default."""
         return ()
 
+    def prepare_training_data(self, datamodule, resume_from=None) -> dict | None:
+        """Work on the training data before the first optimizer step, inside the job's cost clock
+        (Bi-ACT's frozen encoder pretrains and caches its features here); ``resume_from``: the
+        checkpoint a resumed fit continues from, or None. Returns a record training.json keeps
+        under ``pretrain``, or None (the default: nothing to do)."""
+        return None
+
     def checkpoint_hparams(self, config: Any) -> dict:
         """Plain containers only (checkpoints load with weights_only unpickling)."""
         return {POLICY_CLASS_KEY: f"{type(self).__module__}.{type(self).__qualname__}"}

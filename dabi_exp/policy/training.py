@@ -225,6 +225,10 @@ def train_policy(plan: TrainingPlan, datamodule, run_dir: Path, resume: bool = F
         trainer = trainer_cls(**trainer_kwargs, callbacks=callbacks, logger=logger, default_root_dir=str(run_dir))
     except (TypeError, ValueError, MisconfigurationException) as e:  # e.g. accelerator=gpu without one
         raise ValueError(f"trainer: {type(e).__name__}: {e}") from None
+    # a policy's own work on the data before the first step (a frozen encoder's pretraining and
+    # feature cache), inside the cost clock; a policy without the hook does nothing here
+    prepare = getattr(module, "prepare_training_data", None)  # a plain LightningModule has none
+    pretrain_record = prepare(datamodule, resume_from) if callable(prepare) else None
     loader = resumable_train_loader(datamodule, seed, trainer.world_size)
     # the loader's position in every checkpoint is the fit loop's
     rng_state.loader = loader if isinstance(loader, ResumableLoader) else None
@@ -252,6 +256,8 @@ def train_policy(plan: TrainingPlan, datamodule, run_dir: Path, resume: bool = F
     if trainer.is_global_zero:
         record = protocol.record(trainer, budget, callbacks, last)
         record.update(cost.record())
+        if pretrain_record:
+            record["pretrain"] = pretrain_record
         if getattr(datamodule, "coverage", None):  # which demos training saw (a user's datamodule may not say)
             record["demo_coverage"] = dict(datamodule.coverage)
         train_set = getattr(datamodule, "train_dataset", None)
