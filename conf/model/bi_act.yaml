@@ -38,3 +38,9 @@ backbone:
   # ACT starts from ImageNet weights; nothing is downloaded here, so provide the file yourself.
   weights: null
   lr: 1.0e-5              # [ACT] lr_backbone
+  # a frozen self-supervised encoder (small_cnn + keypoints, image_shift 0): none | spatial_autoencoder
+  pretrain: none
+  pretrain_steps: 3000    # autoencoder steps (Adam), each of pretrain_batch frames per camera
+  pretrain_batch: 64
+  pretrain_lr: 1.0e-3
+  pretrain_shift: 2       # px of random input shift while pretraining

@@ -38,3 +38,9 @@ backbone:
   channels: [32, 64, 96, 128]
   weights: null           # only for resnet18
   lr: 1.0e-4
+  # a frozen self-supervised encoder (small_cnn + keypoints, image_shift 0): none | spatial_autoencoder
+  pretrain: none
+  pretrain_steps: 3000    # autoencoder steps (Adam), each of pretrain_batch frames per camera
+  pretrain_batch: 64
+  pretrain_lr: 1.0e-3
+  pretrain_shift: 2       # px of random input shift while pretraining
