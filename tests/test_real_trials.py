@@ -217,6 +217,14 @@ def test_eight_objects_by_five_trials_scored_at_the_terminal_give_table2(tmp_pat
         assert "the sim's own flags" in ask.prompts[0]
         assert all(t["robot"]["steps"] == 5 for o in scored["objects"] for t in o["trials"])
         assert (session / "server.log").read_text().count("serving tcp://") == 1
+        # and each was recorded, before it was scored, as a recording that loads (to replay or view)
+        from dabi_exp.formats.recording import load_dataset
+
+        recorded = load_dataset(session / "recordings")
+        assert len(recorded) == 40 and all(len(ep.robot_t) == 5 for ep in recorded)
+        assert [t["robot"]["recording"] for o in scored["objects"] for t in o["trials"]] == \
+            [f"recordings/{ep.path.name}" for ep in recorded]
+        assert recorded[0].meta["object"] == scored["objects"][0]["object"] and recorded[0].meta["trial"] == 1
     sheet = session / "scores.csv"
     assert sheet.read_text().splitlines()[0] == "object,trial,open,pick,move,place,close"
     assert len(sheet.read_text().splitlines()) == 41

@@ -93,6 +93,7 @@ class RobotLoop:
         self._without_answer = 0
         self.holding = False
         self.aborted = False
+        self.recorder = None  # a TrialRecorder (trial_recording.py): every period's observation and command
 
     def start(self, timeout_s: float | None = None, robot_hz: float | None = None,
               camera_hz: float | None = None) -> None:
@@ -105,6 +106,8 @@ class RobotLoop:
         self.log = LoopLog()
         self.last, self._without_command, self._without_answer = None, 0, 0
         self.holding = self.aborted = False
+        if self.recorder is not None:
+            self.recorder.clear()
 
     def _note(self, reason: str) -> None:
         key = reason.split(" ", 1)[0].split("(", 1)[0]
@@ -121,6 +124,12 @@ class RobotLoop:
     def tick(self, state_t: float, state: np.ndarray, frames: dict[str, tuple[float, np.ndarray]]) -> Decision:
         """One camera period: ``state`` float32[15] at ``state_t`` (s, robot clock), ``frames`` camera
         -> (stamp, uint8[H, W, 3]) the latest frame of each camera."""
+        decision = self._decide(state_t, state, frames)
+        if self.recorder is not None:
+            self.recorder.add(state_t, state, frames, decision.command, decision.kind)
+        return decision
+
+    def _decide(self, state_t: float, state: np.ndarray, frames: dict[str, tuple[float, np.ndarray]]) -> Decision:
         period = self.log.periods
         self.log.periods += 1
         if self.aborted:

@@ -36,6 +36,7 @@ from dabi_exp.deploy.client import PolicyClient
 from dabi_exp.deploy.limits import CommandLimits
 from dabi_exp.deploy.robot_loop import RobotLoop
 from dabi_exp.deploy.server_process import ServerProcess
+from dabi_exp.deploy.trial_recording import TrialRecorder
 from dabi_exp.evaluation.evaluator import make_eval_env
 from dabi_exp.evaluation.placements import eval_objects, trial_seed
 from dabi_exp.evaluation.trial_journal import open_journal
@@ -44,6 +45,7 @@ from dabi_exp.util.atomic_io import atomic_write_text
 
 log = logging.getLogger(__name__)
 ROBOTS = ("external", "sim")
+RECORDINGS = "recordings"  # eval/recordings: each trial run here, as a dataset of the recordings format
 
 
 class SheetError(ValueError):
@@ -257,6 +259,9 @@ class _SimRobot:
         self.client = PolicyClient(self.endpoint, timeout_s=settings.answer_timeout_s)
         spec, _ = self.client.hello(timeout_s=max(30.0, settings.answer_timeout_s))
         self.loop = RobotLoop(self.client, spec, settings, limits, session=f"real-{method}-s{seed}")
+        # every trial's streams as a recording (eval/recordings/episode_*), to replay or view a failure
+        self.loop.recorder = TrialRecorder(spec.camera_names, spec.camera_hz)
+        self.recordings = out_dir / RECORDINGS
         self.env = make_eval_env(task, source_cfg, eval_cfg)
         self.robot_hz = float(source_cfg.robot_hz) if source_cfg.get("robot_hz") is not None else None
         camera_hz = float(self.env.camera_hz)
@@ -268,8 +273,22 @@ class _SimRobot:
         # lazy: loads torch/lightning (dabi_exp.policy); scoring from a sheet or the terminal needs neither
         from dabi_exp.evaluation.hil import run_trial_via_server
 
-        return run_trial_via_server(self.loop, self.env, trial.object_name, trial.seed, self.max_steps,
-                                    self.stall_steps, None, self.task.stages, robot_hz=self.robot_hz)
+        outcome, aborted = run_trial_via_server(self.loop, self.env, trial.object_name, trial.seed, self.max_steps,
+                                                self.stall_steps, None, self.task.stages, robot_hz=self.robot_hz)
+        return outcome, aborted, self.save_recording(trial, outcome, aborted)
+
+    def save_recording(self, trial: RealTrial, outcome, aborted: bool) -> str | None:
+        """The trial's recording, written before the operator scores it (so a crash keeps it; a
+        rerun of the trial replaces it); its path relative to the evaluation folder."""
+        if len(self.loop.recorder) < 2:
+            return None
+        name = f"episode_{trial.index:04d}"
+        obj = self.task.objects[trial.object_name]
+        meta = {"object": trial.object_name, "trained": bool(obj.trained), "trial": trial.number,
+                "marker": trial.marker, "seed": int(trial.seed), "aborted": bool(aborted),
+                "sim_stages": dict(outcome.stages), "sim_reason": outcome.reason}
+        self.loop.recorder.save(self.recordings, name, meta, self.task.name)
+        return f"{RECORDINGS}/{name}"
 
     def close(self) -> None:
         self.env.close()
@@ -322,7 +341,7 @@ def score_real_trials(checkpoint: str | Path, source_cfg, eval_cfg: DictConfig, 
             for t in todo:
                 hint, extra = None, {}
                 if sim is not None:
-                    outcome, aborted = sim.run(t)
+                    outcome, aborted, recording = sim.run(t)
                     if aborted:
                         # lazy: loads torch/lightning (dabi_exp.policy); scoring from a sheet or the terminal needs neither
                         from dabi_exp.evaluation.hil import ServerLost
@@ -332,7 +351,7 @@ def score_real_trials(checkpoint: str | Path, source_cfg, eval_cfg: DictConfig, 
                                          f"{len(records)} trials are journaled in {journal.dir}: rerun to resume")
                     hint = outcome.stages
                     extra = {"robot": {"sim_stages": outcome.stages, "reason": outcome.reason, "steps": outcome.steps,
-                                       "sim_seconds": round(outcome.sim_seconds, 3)}}
+                                       "sim_seconds": round(outcome.sim_seconds, 3), "recording": recording}}
                 else:
                     print_fn(f"Next: {t.object_name} on marker {t.marker}, trial {t.number} of {int(eval_cfg.trials)}: "
                              "run it on the robot, then score it")
