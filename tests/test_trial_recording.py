@@ -49,6 +49,9 @@ def test_a_served_trial_saves_as_a_recording_that_loads(served, tmp_path):
     np.testing.assert_array_equal(ep.follower, np.stack([state(k) for k in (0, 1, 2, 3, 5)]))
     assert len(ep.cameras["overhead"].t) == 5 and len(ep.cameras["gripper"].t) == 4  # the repeat once
     assert ep.cameras["overhead"].frames[4].max() == 50
+    # stamped by the period it was sent in; the camera's own stamps kept beside
+    np.testing.assert_allclose(ep.cameras["gripper"].t, np.array([0, 1, 2, 5]) * PERIOD)
+    np.testing.assert_allclose(ep.meta["capture_t"]["gripper"], np.array([0, 1, 2, 5]) * PERIOD, atol=1e-6)
     assert len(loop.recorder) == 5
 
 

@@ -7,7 +7,10 @@ period, written in the recordings format (docs/design.md §3) so a failed trial 
 follower's state with its stamp, each camera's latest frame with its stamp) and the command the
 robot applied for the period (a new command, the kept one, or the hold). In the recording the
 follower is that state, the leader is the applied command, and each camera holds every distinct
-frame it sent (a frame sent twice, because no newer one came, is stored once). A period whose
+frame it sent (a frame sent twice, because no newer one came, is stored once), stamped with the
+period it was first sent in: what the policy was given when. The camera's own stamps are in
+``meta.yaml`` (``capture_t``, s), so a jittery camera never makes the recording's rates
+unreadable. A period whose
 state is not finite (NaN/inf, which the server refuses) has no row, the format holding finite
 numbers only; ``meta.yaml`` counts such periods. The robot rows
 are at the loop's rate (the camera period), not the rig's 1 kHz: that is what the loop sees; a
@@ -39,6 +42,7 @@ class TrialRecorder:
         self.unrecorded = 0  # periods whose state or command was not finite (no row)
         self.frames: dict[str, list[np.ndarray]] = {c: [] for c in self.camera_names}
         self.frame_t: dict[str, list[float]] = {c: [] for c in self.camera_names}
+        self.capture_t: dict[str, list[float]] = {c: [] for c in self.camera_names}
 
     def __len__(self) -> int:
         return len(self.t)
@@ -56,8 +60,12 @@ class TrialRecorder:
         self.kinds.append(str(kind))
         for name in self.camera_names:
             stamp, image = frames[name]
-            if not self.frame_t[name] or float(stamp) > self.frame_t[name][-1]:
-                self.frame_t[name].append(float(stamp))
+            if not self.capture_t[name] or float(stamp) > self.capture_t[name][-1]:
+                # stamped with the period it was sent in (what the policy was given when), so the
+                # recording's camera runs at the loop's rate however the camera jitters; the
+                # camera's own stamp is kept in meta.yaml (capture_t)
+                self.frame_t[name].append(float(state_t))
+                self.capture_t[name].append(float(stamp))
                 self.frames[name].append(np.asarray(image, dtype=np.uint8).copy())
 
     def episode(self, meta: dict) -> Episode:
@@ -67,7 +75,8 @@ class TrialRecorder:
         cameras = {c: CameraStream(np.asarray(self.frame_t[c]), np.stack(self.frames[c])) for c in self.camera_names}
         return Episode(np.asarray(self.t), np.stack(self.leader), np.stack(self.follower), cameras,
                        meta={**meta, "source": "served_trial", "periods": len(self.t), "applied": kinds,
-                             "unrecorded_periods": self.unrecorded})
+                             "unrecorded_periods": self.unrecorded,
+                             "capture_t": {c: [round(t, 6) for t in self.capture_t[c]] for c in self.camera_names}})
 
     def save(self, root: str | Path, name: str, meta: dict, task: str) -> Path:
         """Write the trial as ``root/name`` (atomically; a rerun of the trial replaces it) and
