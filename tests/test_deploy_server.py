@@ -203,3 +203,24 @@ def test_execution_settings_validate_their_keys():
     with pytest.raises(ValueError, match="execute_k"):
         ExecutionSettings.from_eval_cfg(OmegaConf.create({"temporal_ensemble": True, "ensemble_m": 0.0,
                                                           "execute_k": 2}))
+
+
+def test_stats_of_a_session_report_its_chunk_disagreement_as_the_in_process_ensembler_does():
+    from dabi_exp.policy.inference import TemporalEnsembler
+
+    server = make_server()
+    reset(server)
+    reference = TemporalEnsembler(SPEC.chunk_size, m=0.01)
+    for k in range(6):
+        assert step(server, k)["ok"]
+        images = np.stack([f for _, f in frames(0.01 * k).values()]).transpose(0, 3, 1, 2)
+        reference.update(FakePolicy()(images, np.full(15, 0.1 * k, np.float32)))
+    got = call(server, {"type": "stats", "session": "s"})
+    assert got["ok"] and got["chunks"] == reference.stats() and got["chunks"]
+    assert "chunks" not in call(server, {"type": "stats"})  # the server-wide counters alone, as before
+    bad = call(server, {"type": "stats", "session": "nobody"})
+    assert not bad["ok"] and bad["error"] == "no_session"
+    first_action = make_server(temporal_ensemble=False)
+    reset(first_action)
+    step(first_action, 0)
+    assert call(first_action, {"type": "stats", "session": "s"})["chunks"] is None

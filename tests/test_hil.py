@@ -86,10 +86,9 @@ def _evaluate(checkpoint, cfg, out, **eval_over):
     return evaluator.evaluate_checkpoint(checkpoint, cfg.source, e, out, method="m", seed=0)
 
 
-# per-trial diagnostics only the in-process rollout records: how much the ensembled chunks
-# disagreed (the chunks are ensembled in the server). The miss log is the env's: served trials
-# record it too, and it must match.
-IN_PROCESS_ONLY = ("chunks",)
+# per-trial diagnostics only the in-process rollout records: none. The miss log is the env's and
+# the chunk disagreement the server session's (asked at each trial's end): both must match.
+IN_PROCESS_ONLY = ()
 
 
 def _trial(record):
@@ -110,6 +109,7 @@ def test_hil_applies_the_in_process_commands_bit_for_bit(checkpoint, cfg, tmp_pa
     np.testing.assert_array_equal(np.stack(local_steps), np.stack(applied))
     assert _comparable(hil) == _comparable(local)
     assert all("miss_log" in t for o in hil["objects"] for t in o["trials"])  # where each served trial was lost
+    assert all(t["chunks"] for o in hil["objects"] for t in o["trials"])  # and how much its chunks disagreed
     on_disk = json.loads((tmp_path / "hil" / "results.json").read_text())
     served = on_disk["via_server"]
     assert served["execution"] == {"temporal_ensemble": True, "ensemble_m": 0.01}

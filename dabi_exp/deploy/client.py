@@ -115,5 +115,8 @@ class PolicyClient:
         reply = self.request({"type": "predict", **observation_message(state_t, state, frames)}, timeout_s)
         return decode_array(reply["chunk"], "chunk", "float32", chunk_shape)
 
-    def stats(self, timeout_s: float | None = None) -> dict:
-        return self.request({"type": "stats"}, timeout_s)
+    def stats(self, timeout_s: float | None = None, session: str | None = None) -> dict:
+        """The server's latency counters; with ``session``, also that session's trial ``chunks``
+        (how much its overlapping chunks disagreed, or None without ensembling)."""
+        message = {"type": "stats"} if session is None else {"type": "stats", "session": session}
+        return self.request(message, timeout_s)

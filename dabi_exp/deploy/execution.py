@@ -99,6 +99,12 @@ class CommandStream:
         wants = getattr(self.ensembler, "wants_chunk", None)
         return True if wants is None else bool(wants())
 
+    def stats(self) -> dict | None:
+        """How much this trial's overlapping chunks disagreed (the executor's stats, as the
+        in-process rollout records them per trial); None for first-action execution."""
+        stats = getattr(self.ensembler, "stats", None)
+        return stats() if callable(stats) else None
+
     def command(self, chunk: np.ndarray | None) -> np.ndarray:
         # exactly TrialRun.advance's arithmetic: a float32 [15] either way
         if self.ensembler is not None:

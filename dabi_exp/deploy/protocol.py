@@ -13,7 +13,7 @@ Requests (``"type"``):
   leader reference (angle x5, velocity x5, torque x5) for the next camera period.
 - ``predict``: ``state`` and ``cameras`` as in ``step``, no session -> the raw ``chunk``
   float32[k, 15] (stateless; the evaluator's preflight and debugging use it).
-- ``stats``: the server's latency counters.
+- ``stats``: the server's latency counters (with ``session``: also that trial's chunk disagreement).
 
 Arrays travel as ``{"dtype": str, "shape": [int, ...], "data": bytes}`` (C order, little endian),
 so no pickle and nothing but plain types ever crosses the socket. Every reply has ``ok``; an

@@ -154,8 +154,15 @@ class PolicyServer:
                 "execution": self.execution.as_json()}
 
     def _stats(self, message: dict) -> dict:
-        return {"ok": True, "type": "stats", **self.latency.as_json(), "sessions": len(self.sessions),
-                "errors": dict(self.errors)}
+        out = {"ok": True, "type": "stats", **self.latency.as_json(), "sessions": len(self.sessions),
+               "errors": dict(self.errors)}
+        if message.get("session") is not None:  # and that session's trial: how much its chunks disagreed
+            name = need_text(message, "session", "session")
+            session = self.sessions.get(name)
+            if session is None:
+                raise ProtocolError("no_session", "session", f"{name!r} was never reset")
+            out["chunks"] = session.stream.stats()
+        return out
 
     def _reset(self, message: dict) -> dict:
         name = need_text(message, "session", "session")

@@ -107,7 +107,11 @@ def run_trial_via_server(loop: RobotLoop, env, object_name: str, seed: int, max_
             run._end("policy output NaN/inf")  # as in-process: a policy that diverged ends its trial
             break
         run.advance(decision.command[None], decision.call_s)
-    return run.outcome(), False
+    outcome = run.outcome()
+    # the chunks are ensembled in the server: their disagreement is the session's, asked once per trial
+    outcome.chunks = loop.client.stats(timeout_s=max(1.0, loop.settings.answer_timeout_s),
+                                       session=loop.session).get("chunks")
+    return outcome, False
 
 
 def evaluate_via_server(checkpoint: str | Path, source_cfg: DictConfig, eval_cfg: DictConfig, out_dir: str | Path,
