@@ -47,11 +47,12 @@ def test_a_served_trial_saves_as_a_recording_that_loads(served, tmp_path):
     np.testing.assert_allclose(ep.robot_t, np.array([0, 1, 2, 3, 5]) * PERIOD)
     np.testing.assert_array_equal(ep.leader, np.stack([d.command for i, d in enumerate(applied) if i != 4]))
     np.testing.assert_array_equal(ep.follower, np.stack([state(k) for k in (0, 1, 2, 3, 5)]))
-    assert len(ep.cameras["overhead"].t) == 5 and len(ep.cameras["gripper"].t) == 4  # the repeat once
+    assert len(ep.cameras["overhead"].t) == len(ep.cameras["gripper"].t) == 5  # a frame per period
     assert ep.cameras["overhead"].frames[4].max() == 50
-    # stamped by the period it was sent in; the camera's own stamps kept beside
-    np.testing.assert_allclose(ep.cameras["gripper"].t, np.array([0, 1, 2, 5]) * PERIOD)
-    np.testing.assert_allclose(ep.meta["capture_t"]["gripper"], np.array([0, 1, 2, 5]) * PERIOD, atol=1e-6)
+    assert ep.cameras["gripper"].frames[3].max() == 20  # the repeat, as the policy was given it
+    # stamped by the period it was sent in; the camera's own stamps kept beside (the repeat twice)
+    np.testing.assert_allclose(ep.cameras["gripper"].t, np.array([0, 1, 2, 3, 5]) * PERIOD)
+    np.testing.assert_allclose(ep.meta["capture_t"]["gripper"], np.array([0, 1, 2, 2, 5]) * PERIOD, atol=1e-6)
     assert len(loop.recorder) == 5
 
 

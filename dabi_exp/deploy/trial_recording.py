@@ -6,11 +6,11 @@ period, written in the recordings format (docs/design.md §3) so a failed trial 
 :meth:`~dabi_exp.deploy.robot_loop.RobotLoop.tick` hands it the observation it sent (the
 follower's state with its stamp, each camera's latest frame with its stamp) and the command the
 robot applied for the period (a new command, the kept one, or the hold). In the recording the
-follower is that state, the leader is the applied command, and each camera holds every distinct
-frame it sent (a frame sent twice, because no newer one came, is stored once), stamped with the
-period it was first sent in: what the policy was given when. The camera's own stamps are in
-``meta.yaml`` (``capture_t``, s), so a jittery camera never makes the recording's rates
-unreadable. A period whose
+follower is that state, the leader is the applied command, and each camera holds the frame it
+sent that period (a frame sent again because no newer one came is stored again), stamped with the
+period: what the policy was given when. The camera's own stamps are in ``meta.yaml``
+(``capture_t``, s; a repeat shows as the same stamp twice), so a camera that jitters or drops
+frames never makes the recording's rates unreadable. A period whose
 state is not finite (NaN/inf, which the server refuses) has no row, the format holding finite
 numbers only; ``meta.yaml`` counts such periods. The robot rows
 are at the loop's rate (the camera period), not the rig's 1 kHz: that is what the loop sees; a
@@ -59,14 +59,14 @@ class TrialRecorder:
         self.leader.append(np.asarray(command, dtype=np.float32).copy())
         self.kinds.append(str(kind))
         for name in self.camera_names:
+            # the frame sent this period, stamped with the period (what the policy was given when),
+            # so the recording's cameras run at the loop's rate however a camera jitters or drops
+            # frames; the camera's own stamp is kept in meta.yaml (capture_t: a repeat shows as
+            # the same stamp twice)
             stamp, image = frames[name]
-            if not self.capture_t[name] or float(stamp) > self.capture_t[name][-1]:
-                # stamped with the period it was sent in (what the policy was given when), so the
-                # recording's camera runs at the loop's rate however the camera jitters; the
-                # camera's own stamp is kept in meta.yaml (capture_t)
-                self.frame_t[name].append(float(state_t))
-                self.capture_t[name].append(float(stamp))
-                self.frames[name].append(np.asarray(image, dtype=np.uint8).copy())
+            self.frame_t[name].append(float(state_t))
+            self.capture_t[name].append(float(stamp))
+            self.frames[name].append(np.asarray(image, dtype=np.uint8).copy())
 
     def episode(self, meta: dict) -> Episode:
         if len(self.t) < 2:
