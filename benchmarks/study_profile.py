@@ -181,7 +181,7 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
 
     import torch
     from hydra.core.hydra_config import HydraConfig
-    from omegaconf import OmegaConf, open_dict
+    from omegaconf import open_dict
 
     warnings.filterwarnings("ignore")
     logging.basicConfig(level=logging.WARNING)
@@ -215,14 +215,18 @@ def profile_here(overrides: list[str], steps: int, trials: int, objects: int, th
     load_dataset = importlib.import_module("dabi_exp.formats.recording" if new_layout
                                            else "dabi_exp.recording").load_dataset
     from dabi_exp.source import prepare_recordings
-    from dabi_exp.source.sim import arm_scene as scene_mod
-    from dabi_exp.tasks.put_in_drawer import env as env_mod
+    # likewise the sim: Put-in-Drawer became a task package (tasks/put_in_drawer, the scene
+    # source/sim/arm_scene.ArmScene) after 1c426de; before, source/sim/env and scene.Scene
+    task_package = (Path(code_root) / "dabi_exp" / "tasks" / "put_in_drawer" / "env.py").is_file()
+    scene_mod = importlib.import_module("dabi_exp.source.sim.arm_scene" if task_package else "dabi_exp.source.sim.scene")
+    env_mod = importlib.import_module("dabi_exp.tasks.put_in_drawer.env" if task_package else "dabi_exp.source.sim.env")
+    scene_cls = scene_mod.ArmScene if task_package else scene_mod.Scene
 
     wrap_method(BiActPolicy, "__call__", "eval.inference")
     wrap_method(BiActPolicy, "predict_batch", "eval.inference")  # batched evaluation, where it exists
     wrap_method(TemporalEnsembler, "update", "eval.inference")
-    wrap_method(scene_mod.ArmScene, "step", "eval.physics")
-    wrap_method(scene_mod.ArmScene, "render", "eval.render")
+    wrap_method(scene_cls, "step", "eval.physics")
+    wrap_method(scene_cls, "render", "eval.render")
     wrap_method(env_mod.PutInDrawerEnv, "step", "eval.control")  # minus physics/render inside
     wrap_method(env_mod.PutInDrawerEnv, "reset", "eval.reset")
 

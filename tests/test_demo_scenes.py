@@ -93,3 +93,25 @@ def test_follower_force_false_on_an_env_without_one_says_so():
 
     with pytest.raises(ValueError, match="follower_force=false: the wipe_like env has no force channel"):
         make_eval_env(NoForceTask(), None, _eval(follower_force=False))
+
+
+def test_the_replay_floor_on_the_demos_scenes_is_handed_the_runs_own_recordings(tmp_path, monkeypatch):
+    """augment=replay eval.scenes=demos: the pipeline names its recordings to the replay as it does
+    to a trained method's evaluation (it once reached the replay without, and failed on None)."""
+    from test_configs import make_cfg
+
+    from dabi_exp.run import pipeline
+
+    cfg = make_cfg(["experiment=table2_smoke", "augment=replay", "eval.scenes=demos", "threads=1",
+                    f"cache_dir={tmp_path / 'cache'}"])
+    cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
+    del cfg["hydra"]
+    cfg.method = "replay"  # ${hydra:...} needs a running app
+    got = {}
+    monkeypatch.setattr(pipeline, "prepare_recordings", lambda *a, **k: tmp_path / "recordings")
+    monkeypatch.setattr(pipeline, "load_dataset", lambda *a, **k: [])
+    monkeypatch.setattr(pipeline, "run_table", lambda run_dir: "")
+    monkeypatch.setattr(pipeline, "replay_checked",
+                        lambda episodes, env_source, eval_cfg, out, **kw: got.setdefault("eval", eval_cfg))
+    pipeline.run_pipeline(cfg, tmp_path / "run")
+    assert got["eval"].scenes == "demos" and got["eval"].demo_recordings == str(tmp_path / "recordings")

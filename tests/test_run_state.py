@@ -126,3 +126,23 @@ def test_the_checkpoint_cadence_is_how_not_what(tmp_path):
     write_resolved_config(_job(), tmp_path)
     _finish(tmp_path)
     assert plan_run(_job(["trainer.checkpoint_every_n_steps=100"]), tmp_path) == SKIP
+
+
+def test_a_run_dir_from_before_put_in_drawer_moved_still_resumes(tmp_path):
+    """Its saved config names the task's old paths (dabi_exp.source.sim.*): the same experiment."""
+    import yaml
+
+    from dabi_exp.run.run_state import CONFIG_NAME
+    from dabi_exp.tasks.seam import MOVED_PATHS
+
+    cfg = _job()
+    older = OmegaConf.to_container(cfg, resolve=True)
+    old_paths = {new: old for old, new in MOVED_PATHS.items()}
+    older["task"]["env"]["_target_"] = old_paths[older["task"]["env"]["_target_"]]
+    older["task"]["sim"] = {k: old_paths[v] for k, v in older["task"]["sim"].items()}
+    (tmp_path / CONFIG_NAME).write_text(yaml.safe_dump(older))
+    assert plan_run(cfg, tmp_path) == RESUME
+    older["task"]["env"]["_target_"] = "my_pkg.OtherEnv"  # a real difference is still one
+    (tmp_path / CONFIG_NAME).write_text(yaml.safe_dump(older))
+    with pytest.raises(ValueError, match="task.env._target_"):
+        plan_run(cfg, tmp_path)

@@ -57,3 +57,10 @@ def test_legacy_results_stages_are_put_in_drawer_s():
     from dabi_exp.formats.results import STAGES
 
     assert STAGES == load_task("put_in_drawer").stages
+
+
+
+def test_the_packaged_config_names_the_package():
+    saved_now = OmegaConf.load(CONF_DIR / "task" / "put_in_drawer.yaml")
+    assert saved_now.env._target_ == "dabi_exp.tasks.put_in_drawer.env.PutInDrawerEnv"
+    assert all(path.startswith("dabi_exp.tasks.put_in_drawer.") for path in saved_now.sim.values())

@@ -21,13 +21,13 @@ title: Put-in-Drawer
 # The rollout env (a dabi_exp.tasks.seam.TaskEnv), built with source_cfg = the run's sim settings (the
 # demos' own source when source=sim, eval.env_source otherwise) and the other keys here.
 env:
-  _target_: dabi_exp.source.sim.env.PutInDrawerEnv
+  _target_: dabi_exp.tasks.put_in_drawer.env.PutInDrawerEnv
 # The task's simulator (source.kind=sim), reached through these dotted paths; a task without one
 # says `sim: null` and trains on recordings (source=real).
 sim:
   # (source_cfg, out_dir, progress) -> records the source config's demos into out_dir
-  recorder: dabi_exp.source.sim.recorder.record_sim_dataset
+  recorder: dabi_exp.tasks.put_in_drawer.recorder.record_sim_dataset
   # (source_cfg, seed, scale) -> the placement a trial's seed draws, as results.json records it
-  placements: dabi_exp.source.sim.placement.trial_placement
+  placements: dabi_exp.tasks.put_in_drawer.placement.trial_placement
   # (source_cfg, object) -> the object's size and placement range in pixels per camera
-  footprint: dabi_exp.source.sim.footprint.pixel_footprint
+  footprint: dabi_exp.tasks.put_in_drawer.footprint.pixel_footprint

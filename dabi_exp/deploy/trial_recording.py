@@ -49,11 +49,11 @@ class TrialRecorder:
 
     def add(self, state_t: float, state: np.ndarray, frames: dict, command: np.ndarray, kind: str) -> None:
         """One period: the observation sent and the command applied (``kind``: Decision.kind)."""
-        if self.t and not state_t > self.t[-1]:
-            return  # a repeated stamp adds no row (the format needs strictly increasing times)
-        if not (np.isfinite(state).all() and np.isfinite(command).all()):
+        if not (np.isfinite(state_t) and np.isfinite(state).all() and np.isfinite(command).all()):
             self.unrecorded += 1  # the format holds finite numbers only; the server refused it anyway
             return
+        if self.t and not state_t > self.t[-1]:
+            return  # a repeated stamp adds no row (the format needs strictly increasing times)
         self.t.append(float(state_t))
         self.follower.append(np.asarray(state, dtype=np.float32).copy())
         self.leader.append(np.asarray(command, dtype=np.float32).copy())

@@ -287,8 +287,10 @@ def run_trials(ev: _Evaluation, trial_runner=None) -> None:
         bar.set_postfix(object=pending[k]["object"], reached=_reached(outcome.stages), refresh=False)
         bar.update()
         # in lock-step the trials still running are rolled out again on resume, to the same
-        # result (padded batches); one at a time, none is running
-        ev.check_preemption()
+        # result (padded batches); one at a time, none is running. After the last trial there is
+        # nothing left to save by stopping: results.json is written instead of a requeue
+        if len(ev.entries) < len(ev.specs):
+            ev.check_preemption()
 
     try:
         ev.check_preemption()  # a signal before the first trial stops it with nothing lost

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from dabi_exp.deploy.client import PolicyClient
+from dabi_exp.deploy.client import NoAnswer, PolicyClient, ServerError
 from dabi_exp.deploy.execution import ExecutionSettings
 from dabi_exp.deploy.limits import CommandLimits
 from dabi_exp.deploy.robot_loop import LoopSettings, RobotLoop
@@ -108,9 +108,14 @@ def run_trial_via_server(loop: RobotLoop, env, object_name: str, seed: int, max_
             break
         run.advance(decision.command[None], decision.call_s)
     outcome = run.outcome()
-    # the chunks are ensembled in the server: their disagreement is the session's, asked once per trial
-    outcome.chunks = loop.client.stats(timeout_s=max(1.0, loop.settings.answer_timeout_s),
-                                       session=loop.session).get("chunks")
+    # the chunks are ensembled in the server: their disagreement is the session's, asked once per
+    # trial; a report, so a server that cannot say it costs the diagnostic, never the trial
+    try:
+        outcome.chunks = loop.client.stats(timeout_s=max(1.0, loop.settings.answer_timeout_s),
+                                           session=loop.session).get("chunks")
+    except (NoAnswer, ServerError) as e:
+        log.warning("trial %s seed %d: the server did not report its chunk statistics (%s)", object_name, seed, e)
+        outcome.chunks = None
     return outcome, False
 
 

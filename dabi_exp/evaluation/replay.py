@@ -31,6 +31,7 @@ from dabi_exp.formats.recording import Episode
 from dabi_exp.formats.results import write_results
 from dabi_exp.tasks.seam import default_task
 from dabi_exp.util import preemption
+from dabi_exp.util.cpu_clock import CostClock
 from dabi_exp.util.provenance import provenance
 
 log = logging.getLogger(__name__)
@@ -107,6 +108,7 @@ def replay_checked(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: Di
                # the code that replayed (no training): so an archive can refuse uncommitted code here too
                "provenance": provenance()}
     t0 = time.perf_counter()
+    clock = CostClock().start()  # the replay job's own cost record, as a trained job's evaluation has
     out_dir = Path(out_dir)
     plan = evaluation_set(source_cfg, eval_cfg, seed, objects, task=task)  # object-major
     journal, finished = open_journal(out_dir, {"replayed_demos": demos_digest(episodes), "method": method,
@@ -139,7 +141,7 @@ def replay_checked(episodes: list[Episode], source_cfg: DictConfig, eval_cfg: Di
                                    "trials": [records[i] for i, spec in enumerate(plan)
                                               if spec.object_name == name]})
     wall = time.perf_counter() - t0
-    results["timing"] = {"wall_seconds": round(wall, 2)}
+    results["timing"] = {"wall_seconds": round(wall, 2), "cpu_seconds": round(clock.cpu_seconds(), 2)}
     write_results(results, out_dir / "results.json")
     journal.clear()  # results.json holds every trial now
     n = sum(len(o["trials"]) for o in results["objects"])

@@ -25,10 +25,11 @@ class TrainingCostCallback(pl.Callback):
         return {"cpu_seconds": self.clock.cpu_seconds(), "wall_seconds": self.clock.wall_seconds()}
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
-        # the resumed attempt's totals so far replace the prior; this attempt's clock keeps running
+        # the earlier attempts' totals (up to the checkpoint) become the prior; this attempt's clock
+        # keeps running from its construction, so its own work before the checkpoint loaded (a
+        # policy's prepare_training_data: a frozen encoder's feature cache) is counted too
         self.clock.prior_cpu_seconds = float(state_dict.get("cpu_seconds", 0.0))
         self.clock.prior_wall_seconds = float(state_dict.get("wall_seconds", 0.0))
-        self.clock.start()
 
     def record(self) -> dict:
         return self.clock.as_json()

@@ -168,8 +168,10 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
         if source_kind(cfg.source) != "sim":
             raise
         raise RecordingError(f"{e} (generated recordings: delete {root} to record them again)") from None
+    # eval.scenes=demos: the trials are this run's own demos (the replay floor's too)
+    evaluation = dataclasses.replace(parsed.evaluation, eval=with_demo_recordings(parsed.evaluation.eval, root))
     if not getattr(parsed.augmenter, "trains_policy", True):  # augment=replay: Table II's blind floor
-        return run_blind_replay(parsed.evaluation, cfg.eval.enabled, run_dir, episodes)
+        return run_blind_replay(evaluation, cfg.eval.enabled, run_dir, episodes)
     datamodule = build_datamodule(parsed, episodes)
     datamodule.setup()  # plan errors (e.g. a non-integer ratio) surface before training
     log.info("Method %s: %s", cfg.method, datamodule.train_dataset.describe())
@@ -181,8 +183,6 @@ def run_pipeline(cfg: DictConfig, run_dir: str | Path, parallel_jobs: int | None
     if parsed.task.env is None:
         log.info("task %s has no env: evaluate %s on the robot", parsed.task.name, checkpoint)
         return None
-    # eval.scenes=demos: the trials are this run's own demos
-    evaluation = dataclasses.replace(parsed.evaluation, eval=with_demo_recordings(parsed.evaluation.eval, root))
     results = evaluate_run(evaluation, run_dir)  # eval.checkpoint's checkpoint, then eval.curve_steps
     print(run_table(run_dir))
     return results

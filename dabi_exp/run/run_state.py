@@ -17,6 +17,8 @@ from typing import Any
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
+from dabi_exp.tasks.seam import with_current_paths
+
 log = logging.getLogger(__name__)
 
 CONFIG_NAME = "config_resolved.yaml"
@@ -88,6 +90,7 @@ def plan_run(cfg: DictConfig, run_dir: str | Path) -> str:
                          "or resume=false to overwrite") from None
     if not isinstance(old, dict):
         raise ValueError(f"{saved}: not a config mapping; use a new run dir or resume=false")
+    old = with_current_paths(old)  # a run dir from before Put-in-Drawer's move names its old paths
     new = OmegaConf.to_container(cfg, resolve=True)
     # keys one side lacks come from a code update (a new option with its default, a removed one):
     # not a different experiment, but said

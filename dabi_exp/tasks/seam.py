@@ -77,13 +77,34 @@ class TaskObject:
 SIM_HOOKS = ("recorder", "placements", "footprint")
 
 # Put-in-Drawer's sim lived in dabi_exp/source/sim before it became a task package: the task configs
-# saved in older run dirs name these paths, and their runs still evaluate and record.
+# saved in older run dirs name these paths, and their runs still evaluate, record and resume
+# (conf/task/put_in_drawer.yaml names the package's paths).
 MOVED_PATHS = {
     "dabi_exp.source.sim.env.PutInDrawerEnv": "dabi_exp.tasks.put_in_drawer.env.PutInDrawerEnv",
     "dabi_exp.source.sim.recorder.record_sim_dataset": "dabi_exp.tasks.put_in_drawer.recorder.record_sim_dataset",
     "dabi_exp.source.sim.placement.trial_placement": "dabi_exp.tasks.put_in_drawer.placement.trial_placement",
     "dabi_exp.source.sim.footprint.pixel_footprint": "dabi_exp.tasks.put_in_drawer.footprint.pixel_footprint",
 }
+
+
+def with_current_paths(run_cfg: dict) -> dict:
+    """A run's saved config (a plain dict) with the task hooks an older run dir names under their
+    old paths (MOVED_PATHS) written as today's, so comparing it with today's config (a resume)
+    sees the same experiment. Other keys are left as they are."""
+    task = run_cfg.get("task") if isinstance(run_cfg, dict) else None
+    if not isinstance(task, dict):
+        return run_cfg
+    task = dict(task)
+    env = task.get("env")
+    if isinstance(env, dict) and env.get("_target_") in MOVED_PATHS:
+        task["env"] = {**env, "_target_": MOVED_PATHS[env["_target_"]]}
+    sim = task.get("sim")
+    if isinstance(sim, dict):
+        task["sim"] = {hook: MOVED_PATHS.get(path, path) if isinstance(path, str) else path
+                       for hook, path in sim.items()}
+    return {**run_cfg, "task": task}
+
+
 # Results files and recordings that name no task were written before tasks were configurable: they
 # are all this task's.
 LEGACY_TASK = "put_in_drawer"

@@ -7,7 +7,7 @@
   in the follower's side of the same controller, one camera period per call.
 
 A task brings its rig (``scene``, ``params``, ``camera_timing``, ``ratio``, ``dt``; see
-:class:`~dabi_exp.source.sim.rig.SimRig`) and hooks for what its world adds per tick (scoring
+:class:`~dabi_exp.source.sim.rig.BilateralRig`) and hooks for what its world adds per tick (scoring
 its stages, wiping its marks), so a new sim task writes neither loop again. The order of the
 operations inside each tick is part of the recorded data: changing it changes every demo's bytes.
 """
