@@ -90,6 +90,6 @@ def frame_keypoints(model, frames: np.ndarray) -> np.ndarray:
     """The frozen encoder's points of every frame: uint8 [N, H, W, 3] -> float32 [N, K, 2]."""
     out = np.empty((len(frames), model.cfg.keypoints, 2), dtype=np.float32)
     for start in range(0, len(frames), CACHE_BATCH):
-        chunk = torch.from_numpy(np.ascontiguousarray(frames[start:start + CACHE_BATCH])).permute(0, 3, 1, 2)
+        chunk = torch.from_numpy(np.array(frames[start:start + CACHE_BATCH])).permute(0, 3, 1, 2)  # a copy: memmaps are read-only
         out[start:start + len(chunk)] = model.keypoints_of(chunk).numpy()
     return out
