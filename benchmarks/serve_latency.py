@@ -65,7 +65,7 @@ def build_policy(args):
     return policy, float(cfg.source.robot_hz), float(cfg.source.camera_hz), cfg.eval
 
 
-def serve(args, ready, gc_freeze: bool = True) -> None:
+def serve(args, ready) -> None:
     """The server process: pinned, its policy built, serving until the parent ends it."""
     import torch
 
@@ -76,7 +76,7 @@ def serve(args, ready, gc_freeze: bool = True) -> None:
 
     policy, robot_hz, camera_hz, eval_cfg = build_policy(args)
     server = PolicyServer(policy, policy_spec(policy, robot_hz, camera_hz), ExecutionSettings.from_eval_cfg(eval_cfg),
-                          ServeSettings(port=0, warn_every_s=3600.0, gc_freeze=gc_freeze))
+                          ServeSettings(port=0, warn_every_s=3600.0))
     server.bind()
     ready.put({"endpoint": server.endpoint, "where": where, "threads": torch.get_num_threads(),
                "device": str(policy.device)})
@@ -87,11 +87,36 @@ def percentiles(ms: np.ndarray) -> str:
     return f"p50 {np.percentile(ms, 50):8.3f} ms   p99 {np.percentile(ms, 99):8.3f} ms   max {ms.max():8.3f} ms"
 
 
-def measure(args, gc_freeze: bool) -> None:
-    """One server process, ``args.calls`` timed calls; prints the figures."""
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--experiment", default="table2_paper", help="whose sizes (model, image, rates) to serve")
+    p.add_argument("--checkpoint", default=None, help="serve this checkpoint instead of an untrained model")
+    p.add_argument("--cameras", nargs="+", default=["overhead", "gripper"], help="camera names (untrained model)")
+    p.add_argument("--device", default="cpu", help="cpu or cuda")
+    p.add_argument("--calls", type=int, default=MIN_CALLS)
+    p.add_argument("--warmup", type=int, default=50)
+    p.add_argument("--threads", type=int, default=1, help="the server's torch threads")
+    p.add_argument("--server-cpu", type=int, default=0, help="core the server is pinned to (-1: unpinned)")
+    p.add_argument("--client-cpu", type=int, default=None,
+                   help="core the client is pinned to (default: another core than the server's when there is one; "
+                        "-1: unpinned)")
+    p.add_argument("--smoke", action="store_true", help="allow fewer calls, to check the script (no measurement)")
+    p.add_argument("overrides", nargs="*", help="more config overrides (e.g. model.chunk_size=50)")
+    args = p.parse_args(argv)
+    if args.calls < MIN_CALLS and not args.smoke:
+        p.error(f"--calls must be >= {MIN_CALLS} for a measurement (or pass --smoke to check the script)")
+    if args.calls < 1 or args.warmup < 0 or args.threads < 1:
+        p.error("--calls >= 1, --warmup >= 0 and --threads >= 1")
+    args.server_cpu = None if args.server_cpu == -1 else args.server_cpu
+    n_cpu = os.cpu_count() or 1
+    if args.client_cpu is None:
+        args.client_cpu = next((c for c in range(n_cpu) if c != args.server_cpu), None) if n_cpu > 1 else None
+    elif args.client_cpu == -1:
+        args.client_cpu = None
+
     ctx = mp.get_context("spawn")
     ready = ctx.Queue()
-    proc = ctx.Process(target=serve, args=(args, ready, gc_freeze), daemon=True)
+    proc = ctx.Process(target=serve, args=(args, ready), daemon=True)
     proc.start()
     try:
         info = ready.get(timeout=600)
@@ -131,41 +156,6 @@ def measure(args, gc_freeze: bool) -> None:
     finally:
         proc.terminate()
         proc.join(timeout=10)
-
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--experiment", default="table2_paper", help="whose sizes (model, image, rates) to serve")
-    p.add_argument("--checkpoint", default=None, help="serve this checkpoint instead of an untrained model")
-    p.add_argument("--cameras", nargs="+", default=["overhead", "gripper"], help="camera names (untrained model)")
-    p.add_argument("--device", default="cpu", help="cpu or cuda")
-    p.add_argument("--calls", type=int, default=MIN_CALLS)
-    p.add_argument("--warmup", type=int, default=50)
-    p.add_argument("--threads", type=int, default=1, help="the server's torch threads")
-    p.add_argument("--server-cpu", type=int, default=0, help="core the server is pinned to (-1: unpinned)")
-    p.add_argument("--client-cpu", type=int, default=None,
-                   help="core the client is pinned to (default: another core than the server's when there is one; "
-                        "-1: unpinned)")
-    p.add_argument("--gc", choices=("both", "freeze", "default"), default="both",
-                   help="serve.gc_freeze: both (side by side), freeze (the default setting) or default")
-    p.add_argument("--smoke", action="store_true", help="allow fewer calls, to check the script (no measurement)")
-    p.add_argument("overrides", nargs="*", help="more config overrides (e.g. model.chunk_size=50)")
-    args = p.parse_args(argv)
-    if args.calls < MIN_CALLS and not args.smoke:
-        p.error(f"--calls must be >= {MIN_CALLS} for a measurement (or pass --smoke to check the script)")
-    if args.calls < 1 or args.warmup < 0 or args.threads < 1:
-        p.error("--calls >= 1, --warmup >= 0 and --threads >= 1")
-    args.server_cpu = None if args.server_cpu == -1 else args.server_cpu
-    n_cpu = os.cpu_count() or 1
-    if args.client_cpu is None:
-        args.client_cpu = next((c for c in range(n_cpu) if c != args.server_cpu), None) if n_cpu > 1 else None
-    elif args.client_cpu == -1:
-        args.client_cpu = None
-
-    settings = {"both": (True, False), "freeze": (True,), "default": (False,)}[args.gc]
-    for gc_freeze in settings:  # both: the same calls against a server with and without gc.freeze
-        print(f"--- serve.gc_freeze={str(gc_freeze).lower()} ---")
-        measure(args, gc_freeze)
     return 0
 
 

@@ -27,10 +27,6 @@ serve:
   max_sessions: 16
   # A call past the camera period is logged at most once per this many seconds (with the count).
   warn_every_s: 1.0
-  # Before serving, freeze what is loaded out of the garbage collector's reach (gc.freeze): a
-  # collection during a call then walks only the objects calls make. benchmarks/serve_latency.py
-  # measures both settings side by side.
-  gc_freeze: true
 
 hydra:
   run:

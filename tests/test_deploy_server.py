@@ -224,29 +224,3 @@ def test_stats_of_a_session_report_its_chunk_disagreement_as_the_in_process_ense
     reset(first_action)
     step(first_action, 0)
     assert call(first_action, {"type": "stats", "session": "s"})["chunks"] is None
-
-
-def test_the_server_freezes_what_is_loaded_out_of_the_collectors_reach_unless_told_not_to():
-    import gc
-    import threading
-
-    from omegaconf import OmegaConf
-
-    assert ServeSettings.from_cfg(OmegaConf.create({"host": "127.0.0.1", "port": 0, "max_frame_age_s": 0.1,
-                                                    "rate_tolerance": 0.25, "max_sessions": 2,
-                                                    "warn_every_s": 1.0})).gc_freeze is True  # an older serve cfg
-    for freeze in (False, True):
-        gc.unfreeze()
-        server = PolicyServer(FakePolicy(), SPEC, ExecutionSettings(True, 0.01), ServeSettings(port=0, gc_freeze=freeze))
-        server.bind()
-        stop = threading.Event()
-        served = threading.Event()
-        thread = threading.Thread(target=server.serve, args=(stop.is_set, lambda endpoint: served.set()))
-        thread.start()
-        try:
-            assert served.wait(10)
-            assert (gc.get_freeze_count() > 0) is freeze
-        finally:
-            stop.set()
-            thread.join(10)
-            gc.unfreeze()  # the rest of the test session collects as usual

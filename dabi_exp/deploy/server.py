@@ -13,7 +13,6 @@ inside the policy is logged and answered as ``internal``.
 from __future__ import annotations
 
 import collections
-import gc
 import logging
 import time
 from collections.abc import Callable
@@ -51,14 +50,12 @@ class ServeSettings:
     rate_tolerance: float = 0.25
     max_sessions: int = 16
     warn_every_s: float = 1.0
-    gc_freeze: bool = True  # move what is loaded (the policy) out of the garbage collector's reach
 
     @classmethod
     def from_cfg(cls, serve_cfg) -> ServeSettings:
         s = cls(host=str(serve_cfg.host), port=int(serve_cfg.port),
                 max_frame_age_s=float(serve_cfg.max_frame_age_s), rate_tolerance=float(serve_cfg.rate_tolerance),
-                max_sessions=int(serve_cfg.max_sessions), warn_every_s=float(serve_cfg.warn_every_s),
-                gc_freeze=bool(serve_cfg.get("gc_freeze", True)))
+                max_sessions=int(serve_cfg.max_sessions), warn_every_s=float(serve_cfg.warn_every_s))
         if not 0 <= s.port <= 65535:
             raise ValueError(f"serve.port must be 0 (any free port) .. 65535, got {s.port}")
         if not s.max_frame_age_s > 0:
@@ -296,11 +293,6 @@ class PolicyServer:
         import zmq
 
         sock = self._sock if getattr(self, "_sock", None) is not None else self.bind()
-        if self.settings.gc_freeze:
-            # the loaded policy's objects (tensors, modules) go to the permanent generation, so a
-            # collection during a call walks only what the calls themselves made (a shorter tail)
-            gc.collect()
-            gc.freeze()
         if on_ready is not None:
             on_ready(self.endpoint)
         try:
