@@ -2,20 +2,13 @@
 the option bit for bit; on, the torque elements far from their mean (grip, contact) weigh more in
 the action loss, the angles and velocities keep their weight, and bad values are refused by name."""
 
-import numpy as np
 import pytest
 import torch
 
 from dabi_exp.policy import BiActConfig, BiActLightningModule
 from dabi_exp.policy.bi_act import contact_weights, elementwise_masked_l1, masked_l1
+from test_oracle_inputs import CAMS, HW, STATS, TINY  # the same tiny Bi-ACT
 
-TINY = {"chunk_size": 5, "lr": 1e-3, "hidden_dim": 32, "dim_feedforward": 64, "enc_layers": 1,
-        "dec_layers": 1, "style_enc_layers": 1, "nheads": 4, "dropout": 0.0, "kl_weight": 1.0,
-        "backbone": {"name": "small_cnn", "channels": [8, 16], "lr": 1e-3}}
-CAMS = ["overhead", "gripper"]
-HW = (24, 32)
-STATS = {"state_mean": np.zeros(15, np.float32), "state_std": np.ones(15, np.float32),
-         "action_mean": np.zeros(15, np.float32), "action_std": np.ones(15, np.float32)}
 TORQUE = slice(10, 15)  # angle, velocity, torque blocks of 5 joints
 
 
