@@ -27,7 +27,12 @@ from std_msgs.msg import String
 from dabi_exp.deploy.client import PolicyClient
 from dabi_exp.deploy.limits import CommandLimits
 from dabi_exp.deploy.robot_loop import LoopSettings, RobotLoop
-from dabi_exp.deploy.ros2_messages import frame_from_image, joint_state_fields, stamp_seconds, state_from_joint_state
+from dabi_exp.deploy.ros2_messages import (
+    frame_from_image,
+    joint_state_fields,
+    stamp_seconds,
+    state_from_joint_state,
+)
 from dabi_exp.deploy.trial_recording import TrialRecorder
 
 JOINTS = ["j0", "j1", "j2", "j3", "gripper"]  # the recordings' joint order (input.joints of dabi-convert)

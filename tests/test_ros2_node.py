@@ -15,7 +15,12 @@ import pytest
 from test_deploy_client import ServerThread
 from test_deploy_server import SPEC
 
-from dabi_exp.deploy.ros2_messages import frame_from_image, joint_state_fields, stamp_seconds, state_from_joint_state
+from dabi_exp.deploy.ros2_messages import (
+    frame_from_image,
+    joint_state_fields,
+    stamp_seconds,
+    state_from_joint_state,
+)
 from dabi_exp.formats.recording import load_dataset
 
 NODE = Path(__file__).resolve().parents[1] / "examples" / "ros2_policy_node.py"
@@ -81,7 +86,7 @@ def _msg(**fields):
 
 
 def _header(t):
-    return _msg(stamp=_msg(sec=int(t), nanosec=int(round((t - int(t)) * 1e9))))
+    return _msg(stamp=_msg(sec=int(t), nanosec=round((t - int(t)) * 1e9)))
 
 
 @pytest.fixture

@@ -4,10 +4,10 @@ the action loss, the angles and velocities keep their weight, and bad values are
 
 import pytest
 import torch
+from test_oracle_inputs import CAMS, HW, STATS, TINY  # the same tiny Bi-ACT
 
 from dabi_exp.policy import BiActConfig, BiActLightningModule
 from dabi_exp.policy.bi_act import contact_weights, elementwise_masked_l1, masked_l1
-from test_oracle_inputs import CAMS, HW, STATS, TINY  # the same tiny Bi-ACT
 
 TORQUE = slice(10, 15)  # angle, velocity, torque blocks of 5 joints
 

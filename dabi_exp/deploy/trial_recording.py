@@ -23,7 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from dabi_exp.formats.recording import CameraStream, Episode, load_dataset_info, save_episode, write_dataset_info
+from dabi_exp.formats.recording import (
+    CameraStream,
+    Episode,
+    load_dataset_info,
+    save_episode,
+    write_dataset_info,
+)
 
 
 class TrialRecorder:
