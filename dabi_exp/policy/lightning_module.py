@@ -28,6 +28,12 @@ from .training_inputs import perturb_training_inputs
 log = logging.getLogger(__name__)
 
 
+def per_action_element(cfg: BiActConfig, per_quantity: Mapping[str, float]) -> torch.Tensor:
+    """A value per leader quantity -> one per action element [action_dim] (joints within a block)."""
+    per = cfg.action_dim // len(STATE_QUANTITIES)
+    return torch.tensor([float(per_quantity[q]) for q in STATE_QUANTITIES]).repeat_interleave(per)
+
+
 class BiActLightningModule(PolicyModule):
     """Bi-ACT (``model._target_: dabi_exp.policy.BiActLightningModule``): ACT's CVAE transformer on
     bilateral-control states."""
@@ -85,16 +91,12 @@ class BiActLightningModule(PolicyModule):
             self.normalizer.set_stats(stats)
         self.model = BiActModel(cfg, load_backbone_weights=load_backbone_weights,
                                 n_cameras=len(self.camera_names), aux_dim=int(aux_dim), oracle_dim=int(oracle_dim))
-        if not cfg.equal_action_weights:  # model.action_weights over the quantity blocks, made once
-            per = cfg.action_dim // len(STATE_QUANTITIES)
-            weights = torch.tensor([cfg.action_weights[q] for q in STATE_QUANTITIES]).repeat_interleave(per)
-            self.register_buffer("action_weight", weights, persistent=False)
-        if cfg.torque_contact_weight:  # which action elements are leader torques, and the base weights
-            per = cfg.action_dim // len(STATE_QUANTITIES)
-            is_torque = torch.tensor([q == "torque" for q in STATE_QUANTITIES]).repeat_interleave(per).float()
-            base = torch.tensor([cfg.action_weights[q] for q in STATE_QUANTITIES]).repeat_interleave(per)
-            self.register_buffer("torque_mask", is_torque, persistent=False)
-            self.register_buffer("base_action_weight", base, persistent=False)
+        if not cfg.equal_action_weights or cfg.torque_contact_weight:
+            # model.action_weights over the quantity blocks, made once (the contact weight's base too)
+            self.register_buffer("action_weight", per_action_element(cfg, cfg.action_weights), persistent=False)
+        if cfg.torque_contact_weight:  # which action elements are leader torques
+            self.register_buffer("torque_mask", per_action_element(cfg, {q: float(q == "torque") for q in
+                                                                        STATE_QUANTITIES}), persistent=False)
         self.optimizer_options: dict[str, Any] = {}  # e.g. {"fused": True} (trainer.fused_optimizer)
         # (Schedule, total optimizer steps) set by train_policy; None = constant learning rates
         self.lr_schedule = None
@@ -179,7 +181,7 @@ class BiActLightningModule(PolicyModule):
         l1 = masked_l1(pred.float(), actions, is_pad)
         kl = kl_divergence(mu.float(), logvar.float()) if mu is not None else torch.zeros((), device=l1.device)
         if self.cfg.torque_contact_weight:
-            weights = contact_weights(actions, self.base_action_weight, self.torque_mask,
+            weights = contact_weights(actions, self.action_weight, self.torque_mask,
                                       float(self.cfg.torque_contact_weight))
             loss = elementwise_masked_l1(pred.float(), actions, is_pad, weights) + self.cfg.kl_weight * kl
         elif self.cfg.equal_action_weights:  # the original loss: no weighting op, bit for bit
