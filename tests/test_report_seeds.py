@@ -8,7 +8,7 @@ from test_report_helpers import make_job, results
 
 from dabi_exp.report.aggregate import collect
 from dabi_exp.report.render import format_markdown, write_tables
-from dabi_exp.report.seeds import COMPARISON_COLUMNS, SUMMARY_COLUMNS
+from dabi_exp.report.seeds import COMPARISON_COLUMNS, FLOOR_TEST_COLUMNS, SUMMARY_COLUMNS
 from dabi_exp.table import main
 
 
@@ -143,3 +143,39 @@ def test_full_task_is_the_last_stage_of_the_results_task(tmp_path):
     ms = collect(dirs).statistics.methods["dabi"]
     assert [(c.seed, c.successes, c.trials) for c in ms.counts] == [(0, 1, 2), (1, 0, 2)]
     assert ms.total == 25
+
+
+def one_sided_fisher(k, n, kf, nf):
+    """P(a method's successes >= k | k + kf successes in n + nf trials): the hypergeometric tail."""
+    total, both = k + kf, n + nf
+    return sum(math.comb(n, x) * math.comb(nf, total - x)
+               for x in range(k, min(n, total) + 1)) / math.comb(both, total)
+
+
+def test_trained_methods_are_tested_against_the_floor_on_their_common_seeds(tmp_path):
+    floor = {"baseline": "blind replay of the training demos"}
+    dirs = [run(tmp_path, "downsample", 0, 7, trials=24), run(tmp_path, "dabi", 0, 6, trials=24),
+            run(tmp_path, "downsample", 1, 20, trials=24),  # no replay at seed 1: left out
+            run(tmp_path, "replay", 0, 2, trials=24, **floor)]
+    out = tmp_path / "out"
+    assert main([str(d) for d in dirs] + ["--out", str(out)]) == 0
+    cols, rows = read_csv(out / "floor_tests.csv")
+    assert tuple(cols) == FLOOR_TEST_COLUMNS
+    by = {r["method"]: r for r in rows}
+    assert set(by) == {"downsample", "dabi"} and {r["floor"] for r in rows} == {"replay"}
+    assert (by["downsample"]["seeds"], by["downsample"]["successes"], by["downsample"]["trials"]) == ("1", "7", "24")
+    p_down, p_dabi = one_sided_fisher(7, 24, 2, 24), one_sided_fisher(6, 24, 2, 24)
+    assert float(by["downsample"]["p_value"]) == pytest.approx(p_down, rel=1e-5)
+    assert float(by["dabi"]["p_value"]) == pytest.approx(p_dabi, rel=1e-5)
+    assert float(by["downsample"]["p_holm"]) == pytest.approx(min(1, max(2 * p_down, p_dabi)), rel=1e-5)
+    assert float(by["dabi"]["diff"]) == pytest.approx(100 * (6 - 2) / 24, abs=1e-4)
+    md = (out / "table2.md").read_text()
+    assert "### Against the floor, trial by trial" in md and "| downsample | replay | 1 | 7/24 | 2/24 |" in md
+
+
+def test_no_floor_no_floor_tests(tmp_path):
+    dirs = [run(tmp_path, "downsample", 0, 7, trials=24), run(tmp_path, "replay", 0, 2, trials=24)]
+    out = tmp_path / "out"
+    assert main([str(d) for d in dirs] + ["--out", str(out)]) == 0
+    assert not (out / "floor_tests.csv").exists()
+    assert "Against the floor" not in (out / "table2.md").read_text()

@@ -2,8 +2,8 @@
 
 One module per format writes its text or bytes: :mod:`.render_md` (table2.md), :mod:`.render_csv`
 (table2.csv), :mod:`.render_tex` (table2.tex), :mod:`.render_png` (table2.png), all taking their
-cells from :mod:`.render_parts`; summary.csv / comparisons.csv / seeds.png come from :mod:`.seeds`
-and :mod:`.plots`, the budget curve from :mod:`.checkpoints`. This module writes them all
+cells from :mod:`.render_parts`; summary.csv / comparisons.csv / floor_tests.csv / seeds.png come
+from :mod:`.seeds` and :mod:`.plots`, the budget curve from :mod:`.checkpoints`. This module writes them all
 (:func:`write_tables`) and keeps the names callers import from ``dabi_exp.report.render``.
 
 Every file is written atomically (tmp file + os.replace), so a reader (or a second writer, e.g.
@@ -22,7 +22,7 @@ from dabi_exp.report.render_md import format_markdown
 from dabi_exp.report.render_parts import resolution_note
 from dabi_exp.report.render_png import render_png
 from dabi_exp.report.render_tex import format_latex, tex_escape
-from dabi_exp.report.seeds import format_comparisons_csv, format_summary_csv
+from dabi_exp.report.seeds import format_comparisons_csv, format_floor_tests_csv, format_summary_csv
 from dabi_exp.util.atomic_io import atomic_write_bytes, atomic_write_text
 
 __all__ = [
@@ -44,13 +44,15 @@ FILE_NAMES: dict[str, str] = {
     "summary": "summary.csv", "comparisons": "comparisons.csv", "seeds_png": "seeds.png",
 }
 BUDGET_FILE_NAMES: dict[str, str] = {"budget_png": "budget_curve.png", "budget_csv": "budget_curve.csv"}
+FLOOR_FILE_NAME = "floor_tests.csv"
 
 
 def write_tables(collection: Collection, out_dir) -> dict[str, Path]:
     """Write table2.md, table2.csv, table2.tex, table2.png, summary.csv, comparisons.csv and
-    seeds.png into ``out_dir`` (created if needed), and budget_curve.png / budget_curve.csv when
-    some method has results at 2+ checkpoint steps; each atomically. Returns ``{key: path}`` (keys
-    md, csv, tex, png, summary, comparisons, seeds_png[, budget_png, budget_csv])."""
+    seeds.png into ``out_dir`` (created if needed), floor_tests.csv when a method is a floor (blind
+    replay), and budget_curve.png / budget_curve.csv when some method has results at 2+ checkpoint
+    steps; each atomically. Returns ``{key: path}`` (keys md, csv, tex, png, summary, comparisons,
+    seeds_png[, floor_tests][, budget_png, budget_csv])."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {k: out_dir / name for k, name in FILE_NAMES.items()}
@@ -65,6 +67,9 @@ def write_tables(collection: Collection, out_dir) -> dict[str, Path]:
         col.statistics.methods,
         {m: col.summaries[m].paper_total_pct for m in col.methods},
     ))
+    if col.statistics.floor_tests:
+        paths["floor_tests"] = out_dir / FLOOR_FILE_NAME
+        atomic_write_text(paths["floor_tests"], format_floor_tests_csv(col.statistics))
     if has_budget_curve(col.checkpoints):
         curves = budget_curves(col.checkpoints, col.methods)
         paths["budget_png"] = out_dir / BUDGET_FILE_NAMES["budget_png"]

@@ -1,5 +1,6 @@
 """Table II as markdown (``table2.md``, and what the train and table apps print): the table of
-stages, the per-seed summary, the paired comparisons and, when there is one, the budget curve."""
+stages, the per-seed summary, the paired comparisons, the tests against a floor (blind replay) and,
+when there is one, the budget curve."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from dabi_exp.report.paper import PAPER_METHOD_SHORT
 from dabi_exp.report.render_parts import (
     COMPARISONS_NOTE,
     DASH,
+    FLOOR_TESTS_NOTE,
     GROUP_TITLES,
     SEED_SUMMARY_NOTE,
     caption_lines,
@@ -92,6 +94,22 @@ def _comparisons_markdown(col: Collection) -> list[str]:
     return out
 
 
+def _floor_tests_markdown(col: Collection) -> list[str]:
+    tests = col.statistics.floor_tests
+    if not tests:
+        return []
+    out = ["", "### Against the floor, trial by trial", "", FLOOR_TESTS_NOTE, "",
+           "| Method | Floor | Seeds | Method: full task | Floor: full task | Diff [points] | p | p (Holm) |",
+           "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for t in tests:
+        out.append(
+            f"| {t.method} | {t.floor} | {len(t.seeds)} | {t.successes}/{t.trials} | "
+            f"{t.floor_successes}/{t.floor_trials} | {DASH if math.isnan(t.diff) else pct_text(t.diff)} | "
+            f"{p_text(t.p_value)} | {p_text(t.p_holm)} |"
+        )
+    return out
+
+
 def _budget_markdown(col: Collection) -> list[str]:
     if not has_budget_curve(col.checkpoints):
         return []
@@ -134,6 +152,7 @@ def format_markdown(collection: Collection, title: str | None = None) -> str:
                                               *cells, str(g.trials)]) + " |")
         out += _seed_summary_markdown(col)
         out += _comparisons_markdown(col)
+        out += _floor_tests_markdown(col)
         out += _budget_markdown(col)
     out += ["", "### Failed or missing jobs, errored trials", ""]
     if col.problems:

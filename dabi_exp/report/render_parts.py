@@ -122,6 +122,15 @@ COMPARISONS_NOTE = (
 )
 
 
+FLOOR_TESTS_NOTE = (
+    "Each trained method against the floor on the same trials: the trials of the seeds both have, "
+    "pooled; p = one-sided Fisher exact test that the method's full-task rate exceeds the "
+    "floor's, p (Holm) = Holm-adjusted over the rows; the floor is beaten on these trials at "
+    "p (Holm) < 0.05. It speaks for these checkpoints on these trials, not for another training "
+    "seed (that is the paired comparison over seeds). Numbers as in floor_tests.csv."
+)
+
+
 def resolution_note(comparisons: list[Comparison]) -> str:
     """What the table's size allows before any number is read: the smallest p and Holm-adjusted
     p this many seeds and pairs can give, and whether any pair can be called resolved at all

@@ -8,6 +8,13 @@
   both of total_a - total_b [points], paired two-level bootstrap interval, p from the exact
   two-sided paired sign-flip test over those seeds (sampled beyond 20 seeds), p_holm Holm-adjusted
   over every pair in the file. Empty cells where a number is undefined (no common seed).
+- ``floor_tests.csv`` (when a method is a floor, such as blind replay, whose results.json names a
+  ``baseline``): ``method, floor, seeds, successes, trials, floor_successes, floor_trials, diff,
+  p_value, p_holm`` — each trained method against each floor on the trials of the seeds both have,
+  pooled: the one-sided Fisher exact test that the method's full-task rate exceeds the floor's,
+  Holm-adjusted over the rows. It asks whether *these checkpoints* beat the floor on *these
+  trials* (what a one-seed run such as ``table2_quick`` can resolve), not whether the method would
+  at another seed: that is the paired comparison over seeds above.
 
 A seed's full-task success is its successes at the task's last stage (stages are cumulative;
 Put-in-Drawer's is close) over all its trials (all objects pooled within the seed). Two results with the same method and seed are pooled into that one seed.
@@ -27,6 +34,10 @@ from dabi_exp.formats.results import result_stages
 SUMMARY_COLUMNS: tuple[str, ...] = ("method", "seeds", "trials", "total", "ci_low", "ci_high")
 COMPARISON_COLUMNS: tuple[str, ...] = (
     "method_a", "method_b", "seeds", "diff", "ci_low", "ci_high", "p_value", "p_holm",
+)
+FLOOR_TEST_COLUMNS: tuple[str, ...] = (
+    "method", "floor", "seeds", "successes", "trials", "floor_successes", "floor_trials", "diff",
+    "p_value", "p_holm",
 )
 
 
@@ -79,9 +90,32 @@ class Comparison:
 
 
 @dataclass
+class FloorTest:
+    """A trained method's pooled trials against a floor's (e.g. blind replay), seeds both have."""
+
+    method: str
+    floor: str
+    seeds: list[int]
+    successes: int
+    trials: int
+    floor_successes: int
+    floor_trials: int
+    p_value: float  # one-sided Fisher exact: the method's rate > the floor's; nan without trials
+    p_holm: float = math.nan
+
+    @property
+    def diff(self) -> float:
+        """Pooled full-task success of the method minus the floor's, in points."""
+        if not self.trials or not self.floor_trials:
+            return math.nan
+        return 100.0 * (self.successes / self.trials - self.floor_successes / self.floor_trials)
+
+
+@dataclass
 class SeedStatistics:
     methods: dict[str, MethodSeeds] = field(default_factory=dict)
     comparisons: list[Comparison] = field(default_factory=list)
+    floor_tests: list[FloorTest] = field(default_factory=list)
 
 
 def full_task_counts(results: dict) -> tuple[int, int]:
@@ -139,11 +173,30 @@ def compare(a: MethodSeeds, b: MethodSeeds, n_boot: int = st.N_BOOTSTRAP,
                       a_higher=sum(d > 0 for d in diffs), b_higher=sum(d < 0 for d in diffs))
 
 
+def floor_test(method: MethodSeeds, floor: MethodSeeds) -> FloorTest:
+    """``method`` against ``floor`` on the pooled trials of the seeds both have (p_holm left for
+    :func:`seed_statistics`)."""
+    from scipy.stats import fisher_exact
+
+    common = sorted(set(method.seeds) & set(floor.seeds))
+    k = sum(method.count(s).successes for s in common)
+    n = sum(method.count(s).trials for s in common)
+    kf = sum(floor.count(s).successes for s in common)
+    nf = sum(floor.count(s).trials for s in common)
+    p = math.nan
+    if n and nf:
+        p = float(fisher_exact([[k, n - k], [kf, nf - kf]], alternative="greater").pvalue)
+    return FloorTest(method=method.method, floor=floor.method, seeds=common, successes=k, trials=n,
+                     floor_successes=kf, floor_trials=nf, p_value=p)
+
+
 def seed_statistics(results_by_method: dict[str, list[dict]], n_boot: int = st.N_BOOTSTRAP,
                     max_exact: int = st.MAX_EXACT_SEEDS,
-                    n_resamples: int = st.N_PERMUTATIONS) -> SeedStatistics:
+                    n_resamples: int = st.N_PERMUTATIONS,
+                    floors: Iterable[str] = ()) -> SeedStatistics:
     """Summary per method and every pairwise comparison (in the dict's method order), Holm over
-    all pairs."""
+    all pairs; then every other method against each of ``floors`` (:func:`floor_test`), Holm over
+    those tests."""
     out = SeedStatistics()
     for method, results in results_by_method.items():
         out.methods[method] = method_seeds(method, seed_counts(results), n_boot=n_boot)
@@ -154,6 +207,13 @@ def seed_statistics(results_by_method: dict[str, list[dict]], n_boot: int = st.N
                                            max_exact=max_exact, n_resamples=n_resamples))
     for c, adjusted in zip(out.comparisons, st.holm([c.p_value for c in out.comparisons])):
         c.p_holm = adjusted
+    floors = [f for f in floors if f in out.methods]
+    for f in floors:
+        for m in names:
+            if m not in floors:
+                out.floor_tests.append(floor_test(out.methods[m], out.methods[f]))
+    for t, adjusted in zip(out.floor_tests, st.holm([t.p_value for t in out.floor_tests])):
+        t.p_holm = adjusted
     return out
 
 
@@ -185,4 +245,14 @@ def format_comparisons_csv(stats: SeedStatistics) -> str:
     for c in stats.comparisons:
         w.writerow([c.method_a, c.method_b, len(c.seeds), format_pct(c.diff), format_pct(c.ci_low),
                     format_pct(c.ci_high), format_p(c.p_value), format_p(c.p_holm)])
+    return buf.getvalue()
+
+
+def format_floor_tests_csv(stats: SeedStatistics) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(FLOOR_TEST_COLUMNS)
+    for t in stats.floor_tests:
+        w.writerow([t.method, t.floor, len(t.seeds), t.successes, t.trials, t.floor_successes,
+                    t.floor_trials, format_pct(t.diff), format_p(t.p_value), format_p(t.p_holm)])
     return buf.getvalue()
