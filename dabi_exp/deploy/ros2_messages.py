@@ -13,7 +13,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-ENCODINGS = ("rgb8", "bgr8", "mono8")
+from dabi_exp.formats.raw_image import RAW_ENCODINGS, raw_image_pixels
+
+ENCODINGS = RAW_ENCODINGS  # what the node accepts: every raw layout the converter reads
 
 
 def stamp_seconds(sec: int, nanosec: int) -> float:
@@ -43,18 +45,14 @@ def frame_from_image(height: int, width: int, encoding: str, step: int, data, si
     """A raw ``sensor_msgs/Image`` -> uint8[H, W, 3] RGB; ValueError for an unsupported encoding, a
     short buffer, or a size other than the policy's ``size`` (H, W): send frames at the size the
     training recordings hold (the server refuses any other)."""
-    if encoding not in ENCODINGS:
-        raise ValueError(f"Image: encoding {encoding!r} is not supported (one of {list(ENCODINGS)})")
-    h, w, step = int(height), int(width), int(step)
-    if (h, w) != tuple(size):
+    h, w = int(height), int(width)
+    if encoding in ENCODINGS and (h, w) != tuple(size):
         raise ValueError(f"Image: {h}x{w}, the policy takes {size[0]}x{size[1]}; publish the camera at the "
                          "recordings' size")
-    channels = 1 if encoding == "mono8" else 3
-    buf = np.frombuffer(bytes(data), dtype=np.uint8)
-    if step < w * channels or buf.size < h * step:
-        raise ValueError(f"Image: {h}x{w} {encoding} needs {h * w * channels} bytes, the message has "
-                         f"{buf.size} (step {step})")
-    img = buf[: h * step].reshape(h, step)[:, : w * channels].reshape(h, w, channels)
+    try:
+        img = raw_image_pixels(h, w, encoding, step, data)
+    except ValueError as err:
+        raise ValueError(f"Image: {err}") from None
     if encoding == "mono8":
         img = np.repeat(img, 3, axis=2)
     elif encoding == "bgr8":

@@ -21,12 +21,12 @@ import numpy as np
 import yaml
 
 from dabi_exp.tasks.seam import known_trained
+from dabi_exp.formats.raw_image import raw_image_pixels
 from dabi_exp.formats.recording import N_JOINTS, ROBOT_COLUMNS
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 COMPRESSED_IMAGE = "sensor_msgs/msg/CompressedImage"
 IMAGE = "sensor_msgs/msg/Image"
-RAW_ENCODINGS = ("rgb8", "bgr8", "mono8")
 BAG_FILE_SUFFIXES = (".mcap", ".db3")
 
 
@@ -268,16 +268,10 @@ class _CameraTopic:
         import cv2
 
         enc = str(msg.encoding)
-        if enc not in RAW_ENCODINGS:
-            raise ConvertError(f"{where}: Image encoding {enc!r} is not supported (use one of "
-                               f"{list(RAW_ENCODINGS)})")
-        channels = 1 if enc == "mono8" else 3
-        h, w, step = int(msg.height), int(msg.width), int(msg.step)
-        buf = np.asarray(msg.data, dtype=np.uint8)
-        if step < w * channels or buf.size < h * step:
-            raise ConvertError(f"{where}: {h}x{w} {enc} needs {h * w * channels} bytes, message has "
-                               f"{buf.size} (step {step})")
-        img = buf[: h * step].reshape(h, step)[:, : w * channels].reshape(h, w, channels)
+        try:
+            img = raw_image_pixels(msg.height, msg.width, enc, msg.step, msg.data)
+        except ValueError as err:
+            raise ConvertError(f"{where}: raw Image: {err}") from None
         if enc == "rgb8":
             img = img[..., ::-1]  # PNG files via cv2 are written from BGR
         ok, png = cv2.imencode(".png", np.ascontiguousarray(img), [cv2.IMWRITE_PNG_COMPRESSION, 1])
