@@ -30,7 +30,7 @@ def test_every_augment_choice_builds(method, cls):
 
 @pytest.mark.parametrize("experiment, methods", [
     ("table2_smoke", "downsample,forward,dabi,replay"),
-    ("table2_quick", "downsample,dabi,replay"),  # 2 cores, ~30 min: the baseline and DABI
+    ("table2_quick", "downsample,dabi,replay"),  # 2 cores, under 30 min: the baseline and DABI
     ("table2_paper", "downsample,forward,dabi,replay"),
 ])
 def test_experiments_compose(experiment, methods):

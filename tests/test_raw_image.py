@@ -19,7 +19,7 @@ def test_padded_rows_are_cut_and_channels_kept_in_message_order():
 @pytest.mark.parametrize("encoding, step, size, message", [
     ("yuv422", 6, 12, "encoding 'yuv422' is not supported"),
     ("bgr8", 9, 17, "2x3 bgr8 needs 18 bytes, the message has 17"),
-    ("bgr8", 8, 18, r"step 8"),  # a step shorter than a row of pixels
+    ("bgr8", 8, 18, "step 8 is shorter than a row of 3 bgr8 pixels"),
 ])
 def test_bad_messages_say_what_is_wrong(encoding, step, size, message):
     with pytest.raises(ValueError, match=message):

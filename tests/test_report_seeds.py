@@ -167,7 +167,9 @@ def test_trained_methods_are_tested_against_the_floor_on_their_common_seeds(tmp_
     p_down, p_dabi = one_sided_fisher(7, 24, 2, 24), one_sided_fisher(6, 24, 2, 24)
     assert float(by["downsample"]["p_value"]) == pytest.approx(p_down, rel=1e-5)
     assert float(by["dabi"]["p_value"]) == pytest.approx(p_dabi, rel=1e-5)
-    assert float(by["downsample"]["p_holm"]) == pytest.approx(min(1, max(2 * p_down, p_dabi)), rel=1e-5)
+    # Holm over the 2 rows: the smaller p times 2, the larger times 1 (never below the first)
+    assert float(by["downsample"]["p_holm"]) == pytest.approx(min(1, 2 * p_down), rel=1e-5)
+    assert float(by["dabi"]["p_holm"]) == pytest.approx(min(1, max(2 * p_down, p_dabi)), rel=1e-5)
     assert float(by["dabi"]["diff"]) == pytest.approx(100 * (6 - 2) / 24, abs=1e-4)
     md = (out / "table2.md").read_text()
     assert "### Against the floor, trial by trial" in md and "| downsample | replay | 1 | 7/24 | 2/24 |" in md
@@ -179,3 +181,28 @@ def test_no_floor_no_floor_tests(tmp_path):
     assert main([str(d) for d in dirs] + ["--out", str(out)]) == 0
     assert not (out / "floor_tests.csv").exists()
     assert "Against the floor" not in (out / "table2.md").read_text()
+
+
+def test_a_floor_at_several_seeds_counts_each_scene_once(tmp_path):
+    # blind replay learns nothing: at seeds 0 and 1 it gives the same 24 trials (same trial
+    # seeds, same outcomes), which are 24 scenes, not 48 independent draws
+    floor = {"baseline": "blind replay of the training demos"}
+    dirs = [run(tmp_path, "downsample", 0, 7, trials=24), run(tmp_path, "downsample", 1, 9, trials=24),
+            run(tmp_path, "replay", 0, 2, trials=24, **floor), run(tmp_path, "replay", 1, 2, trials=24, **floor)]
+    out = tmp_path / "out"
+    assert main([str(d) for d in dirs] + ["--out", str(out)]) == 0
+    _, rows = read_csv(out / "floor_tests.csv")
+    (row,) = rows
+    assert (row["seeds"], row["successes"], row["trials"]) == ("2", "16", "48")
+    assert (row["floor_successes"], row["floor_trials"]) == ("2", "24")
+    assert float(row["p_value"]) == pytest.approx(one_sided_fisher(16, 48, 2, 24), rel=1e-5)
+
+
+def test_retabling_without_a_floor_removes_a_stale_floor_file(tmp_path):
+    floor = {"baseline": "blind replay of the training demos"}
+    out = tmp_path / "out"
+    assert main([str(run(tmp_path, "downsample", 0, 7, trials=24)),
+                 str(run(tmp_path, "replay", 0, 2, trials=24, **floor)), "--out", str(out)]) == 0
+    assert (out / "floor_tests.csv").is_file()
+    assert main([str(run(tmp_path / "b", "downsample", 0, 7, trials=24)), "--out", str(out)]) == 0
+    assert not (out / "floor_tests.csv").exists()

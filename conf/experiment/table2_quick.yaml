@@ -1,6 +1,6 @@
 # @package _global_
 # The study at CPU size, on the calibrated sim of a policy that sees: the paper's baseline
-# (downsample), DABI and the blind-replay floor, on 2 cores in about half an hour from a fresh
+# (downsample), DABI and the blind-replay floor, on 2 cores in under half an hour from a fresh
 # clone (the README's command).
 #   python -m dabi_exp.train -m experiment=table2_quick
 # The setting is the calibration's (docs/results/calibration/README.md): source=sim_seeing (40
@@ -11,7 +11,7 @@
 # trained method's 48 trials against replay's, one-sided Fisher exact, Holm over the two; the
 # best method beats the floor on its own trials at p (Holm) < 0.05. 48 trials because 24 could
 # not: at 24, 7/24 against 2/24 gave p = 0.068; at the 6000-step policy's ~29 % against replay's
-# ~7 %, 48 trials give the better of two methods ~89 % power (simulated), 24 only ~50 %.
+# ~7 %, 48 trials give the better of two methods ~89 % power (simulated, Holm over 2), 24 ~59 %.
 defaults:
   - override /source: sim_seeing
   - override /model: bi_act_seeing
@@ -47,7 +47,10 @@ trainer:
 eval:
   envs: 8                 # 8 trials in lock-step, one batched policy call per camera step
   checkpoint: last
-  trials: 6               # 8 objects x 6 placements (eval.placement_seed=0: the same for every method)
+  trials: 6               # 8 objects x 6 placements, the same for every method
+  # placements of its own: at placement_seed 0 the first 3 per object would be the 24 trials the
+  # test's trial count was chosen after seeing (the study's 72 start with them too)
+  placement_seed: 1
   max_seconds: 30
   # end a trial whose stages have not advanced for this long (a stuck policy never recovers)
   stall_seconds: 15

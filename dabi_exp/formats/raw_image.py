@@ -21,7 +21,10 @@ def raw_image_pixels(height: int, width: int, encoding: str, step: int, data) ->
     channels = 1 if encoding == "mono8" else 3
     h, w, step = int(height), int(width), int(step)
     buf = np.frombuffer(bytes(data), dtype=np.uint8)
-    if step < w * channels or buf.size < h * step:
+    if step < w * channels:
+        raise ValueError(f"step {step} is shorter than a row of {w} {encoding} pixels "
+                         f"({w * channels} bytes)")
+    if buf.size < h * step:
         raise ValueError(f"{h}x{w} {encoding} needs {h * w * channels} bytes, the message has "
                          f"{buf.size} (step {step})")
     return buf[: h * step].reshape(h, step)[:, : w * channels].reshape(h, w, channels)

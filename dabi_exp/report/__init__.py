@@ -5,7 +5,7 @@
 - :mod:`.paper`: the paper's Table II as data;
 - :mod:`.aggregate`: run / sweep dirs -> :class:`~.aggregate.Collection` (numbers, problems);
 - :mod:`.statistics`: two-level bootstrap, paired sign-flip test, Holm (the seed as unit);
-- :mod:`.seeds`: per-seed full-task success, summary.csv and comparisons.csv;
+- :mod:`.seeds`: per-seed full-task success, summary.csv, comparisons.csv and floor_tests.csv;
 - :mod:`.checkpoints`: the primary endpoint vs further checkpoints of a run (budget curve);
 - :mod:`.plots`: seeds.png and budget_curve.png;
 - :mod:`.render_md`, :mod:`.render_csv`, :mod:`.render_tex`, :mod:`.render_png`: Table II in one

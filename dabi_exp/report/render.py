@@ -67,9 +67,12 @@ def write_tables(collection: Collection, out_dir) -> dict[str, Path]:
         col.statistics.methods,
         {m: col.summaries[m].paper_total_pct for m in col.methods},
     ))
+    floor_path = out_dir / FLOOR_FILE_NAME
     if col.statistics.floor_tests:
-        paths["floor_tests"] = out_dir / FLOOR_FILE_NAME
-        atomic_write_text(paths["floor_tests"], format_floor_tests_csv(col.statistics))
+        paths["floor_tests"] = floor_path
+        atomic_write_text(floor_path, format_floor_tests_csv(col.statistics))
+    else:
+        floor_path.unlink(missing_ok=True)  # a table re-made without a floor keeps no stale tests
     if has_budget_curve(col.checkpoints):
         curves = budget_curves(col.checkpoints, col.methods)
         paths["budget_png"] = out_dir / BUDGET_FILE_NAMES["budget_png"]

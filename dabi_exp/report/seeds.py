@@ -1,4 +1,5 @@
-"""Full-task success per training seed, and the two files that compare methods over seeds.
+"""Full-task success per training seed, the two files that compare methods over seeds, and the
+test of each trained method against a floor on its own trials.
 
 - ``summary.csv``: ``method, seeds, trials, total, ci_low, ci_high`` — total = mean over seeds
   of each seed's full-task success [%], 95 % interval from a two-level bootstrap (seeds, then the
@@ -10,11 +11,12 @@
   over every pair in the file. Empty cells where a number is undefined (no common seed).
 - ``floor_tests.csv`` (when a method is a floor, such as blind replay, whose results.json names a
   ``baseline``): ``method, floor, seeds, successes, trials, floor_successes, floor_trials, diff,
-  p_value, p_holm`` — each trained method against each floor on the trials of the seeds both have,
-  pooled: the one-sided Fisher exact test that the method's full-task rate exceeds the floor's,
-  Holm-adjusted over the rows. It asks whether *these checkpoints* beat the floor on *these
-  trials* (what a one-seed run such as ``table2_quick`` can resolve), not whether the method would
-  at another seed: that is the paired comparison over seeds above.
+  p_value, p_holm`` — each trained method against each floor: the method's trials at the seeds
+  both have, pooled, against the floor's distinct scenes there (each object and trial seed once:
+  blind replay gives the same trial at every seed); the one-sided Fisher exact test that the
+  method's full-task rate exceeds the floor's, Holm-adjusted over the rows. It asks whether *these
+  checkpoints* beat the floor on *these trials* (what a one-seed run such as ``table2_quick`` can
+  resolve), not whether the method would at another seed: that is the paired comparison above.
 
 A seed's full-task success is its successes at the task's last stage (stages are cumulative;
 Put-in-Drawer's is close) over all its trials (all objects pooled within the seed). Two results with the same method and seed are pooled into that one seed.
@@ -173,20 +175,37 @@ def compare(a: MethodSeeds, b: MethodSeeds, n_boot: int = st.N_BOOTSTRAP,
                       a_higher=sum(d > 0 for d in diffs), b_higher=sum(d < 0 for d in diffs))
 
 
-def floor_test(method: MethodSeeds, floor: MethodSeeds) -> FloorTest:
-    """``method`` against ``floor`` on the pooled trials of the seeds both have (p_holm left for
-    :func:`seed_statistics`)."""
+def scene_outcomes(results: Iterable[dict], seeds: Iterable[int]) -> tuple[int, int]:
+    """(full-task successes, scenes) of the results at ``seeds``, each scene (object, trial seed)
+    counted once, at the first seed that has it: a floor that learns nothing (blind replay
+    replays the same demos whatever the training seed) gives the same trial at every seed, and
+    counting it once per seed would make one trial look like many."""
+    wanted = set(seeds)
+    seen: dict[tuple, bool] = {}
+    for data in sorted(results, key=lambda d: int(d["seed"])):
+        if int(data["seed"]) not in wanted:
+            continue
+        last = result_stages(data)[-1]
+        for entry in data["objects"]:
+            for i, trial in enumerate(entry["trials"]):
+                scene = (entry["object"], trial.get("seed", (int(data["seed"]), i)))
+                seen.setdefault(scene, bool(trial["stages"][last]))
+    return sum(seen.values()), len(seen)
+
+
+def floor_test(method: MethodSeeds, floor: str, floor_results: list[dict]) -> FloorTest:
+    """``method``'s trials at the seeds it shares with the floor, pooled, against the floor's
+    distinct scenes at those seeds (:func:`scene_outcomes`); p_holm left for :func:`seed_statistics`."""
     from scipy.stats import fisher_exact
 
-    common = sorted(set(method.seeds) & set(floor.seeds))
+    common = sorted(set(method.seeds) & {int(d["seed"]) for d in floor_results})
     k = sum(method.count(s).successes for s in common)
     n = sum(method.count(s).trials for s in common)
-    kf = sum(floor.count(s).successes for s in common)
-    nf = sum(floor.count(s).trials for s in common)
+    kf, nf = scene_outcomes(floor_results, common)
     p = math.nan
     if n and nf:
         p = float(fisher_exact([[k, n - k], [kf, nf - kf]], alternative="greater").pvalue)
-    return FloorTest(method=method.method, floor=floor.method, seeds=common, successes=k, trials=n,
+    return FloorTest(method=method.method, floor=floor, seeds=common, successes=k, trials=n,
                      floor_successes=kf, floor_trials=nf, p_value=p)
 
 
@@ -211,7 +230,7 @@ def seed_statistics(results_by_method: dict[str, list[dict]], n_boot: int = st.N
     for f in floors:
         for m in names:
             if m not in floors:
-                out.floor_tests.append(floor_test(out.methods[m], out.methods[f]))
+                out.floor_tests.append(floor_test(out.methods[m], f, list(results_by_method[f])))
     for t, adjusted in zip(out.floor_tests, st.holm([t.p_value for t in out.floor_tests])):
         t.p_holm = adjusted
     return out
