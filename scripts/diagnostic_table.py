@@ -24,6 +24,7 @@ Nothing here changes a number: it reads the files an evaluation wrote.
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import sys
 from collections import Counter
 from pathlib import Path
@@ -169,10 +170,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("folder", type=Path, help="a folder of <name>/results.json (or <name>/eval/results.json)")
     ap.add_argument("--demos", type=Path, default=None,
                     help="a sim recordings dir: print the demos' grip force beside the rollouts'")
+    ap.add_argument("--only", default="*", metavar="GLOB",
+                    help="only the evaluations whose folder name matches GLOB (e.g. 'grid_s0*')")
     args = ap.parse_args(argv)
-    found = find_results(args.folder)
+    found = [(name, p) for name, p in find_results(args.folder) if fnmatch.fnmatchcase(name, args.only)]
     if not found:
-        print(f"error: no */results.json or */eval/results.json under {args.folder}", file=sys.stderr)
+        print(f"error: no */results.json or */eval/results.json under {args.folder}"
+              + ("" if args.only == "*" else f" named like {args.only!r}"), file=sys.stderr)
         return 2
     loaded = [(name, load_results(p)) for name, p in found]
     stages = result_stages(loaded[0][1])

@@ -78,3 +78,14 @@ def test_the_aim_gain_says_how_far_the_tool_follows_the_object():
     for t in pushed["objects"][0]["trials"][:6]:  # an object pushed away is no measure of the aim
         t["miss_log"]["grasp"]["object_moved_m"] = 0.02
     assert diagnostic_table.aim_row("c", pushed)[1:] == ["2"] + ["—"] * 6
+
+
+def test_only_picks_the_evaluations_by_name(tmp_path, capsys):
+    data = _logged(results("downsample", 0, {"foam_ball": [5, 1]}))
+    for name in ("grid_s0_fixed72", "grid_s0_demos40", "torque_s0_fixed72"):
+        write_results(data, tmp_path / name / "results.json")
+    assert diagnostic_table.main([str(tmp_path), "--only", "grid_s0*"]) == 0
+    out = capsys.readouterr().out
+    assert "| grid_s0_fixed72 |" in out and "| grid_s0_demos40 |" in out and "torque_s0" not in out
+    assert diagnostic_table.main([str(tmp_path), "--only", "sae*"]) == 2
+    assert "named like 'sae*'" in capsys.readouterr().err
