@@ -181,11 +181,11 @@ task:
   paper_table: dabi_exp.report.paper.PAPER_TABLE2
   title: Put-in-Drawer
   env:
-    _target_: dabi_exp.source.sim.env.PutInDrawerEnv
+    _target_: dabi_exp.tasks.put_in_drawer.env.PutInDrawerEnv
   sim:
-    recorder: dabi_exp.source.sim.recorder.record_sim_dataset
-    placements: dabi_exp.source.sim.placement.trial_placement
-    footprint: dabi_exp.source.sim.footprint.pixel_footprint
+    recorder: dabi_exp.tasks.put_in_drawer.recorder.record_sim_dataset
+    placements: dabi_exp.tasks.put_in_drawer.placement.trial_placement
+    footprint: dabi_exp.tasks.put_in_drawer.footprint.pixel_footprint
 augment:
   _target_: dabi_exp.augment.replay.BlindReplay
   ratio: auto
@@ -225,6 +225,7 @@ model:
     angle: 1.0
     velocity: 1.0
     torque: 1.0
+  torque_contact_weight: 0.0
   use_cvae: true
   aux_targets:
   - object_xy
@@ -241,6 +242,11 @@ model:
     - 128
     weights: null
     lr: 0.0002
+    pretrain: none
+    pretrain_steps: 3000
+    pretrain_batch: 64
+    pretrain_lr: 0.001
+    pretrain_shift: 2
 trainer:
   _target_: lightning.pytorch.Trainer
   accelerator: cpu
@@ -275,10 +281,10 @@ eval:
   curve_steps: []
   env_source: null
   objects: null
-  trials: 3
+  trials: 6
   stall_seconds: 15
   base_seed: 2147483648
-  placement_seed: 0
+  placement_seed: 1
   placement_range: 1.2
   max_seconds: 30
   temporal_ensemble: true
