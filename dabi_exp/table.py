@@ -2,10 +2,10 @@
 
 Aggregates every job found (a DIR may be a run dir, a sweep dir or a results.json), writes
 table2.md / .csv / .tex / .png, summary.csv, comparisons.csv (statistics with the training seed as
-unit), floor_tests.csv (each trained method against blind replay on its own trials), seeds.png and, when runs were evaluated at several checkpoints, budget_curve.png / .csv
-into OUT (default: the single DIR given, else the current dir),
-prints the markdown table and the failed / missing jobs. Exit code 0 when at least one job was
-tabled, 2 when none was or a DIR does not exist.
+unit), floor_tests.csv (each trained method against blind replay on its own trials), seeds.png
+and, when runs were evaluated at several checkpoints, budget_curve.png / .csv into OUT (default:
+the single DIR given, else the current dir), prints the markdown table and the failed / missing
+jobs. Exit code 0 when at least one job was tabled, 2 when none was or a DIR does not exist.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m dabi_exp.table",
         description="Aggregate run / sweep dirs into the paper's Table II "
         "(table2.md, table2.csv, table2.tex, table2.png), statistics over seeds (summary.csv, "
-        "comparisons.csv), tests against a floor (floor_tests.csv) and plots (seeds.png, budget_curve.png).",
+        "comparisons.csv), tests against a floor (floor_tests.csv) and plots (seeds.png, "
+        "budget_curve.png).",
     )
     p.add_argument("dirs", nargs="+", type=Path, metavar="DIR",
                    help="run dir (has eval/results.json), sweep dir (hydra.sweep.dir), "

@@ -5,10 +5,11 @@ experiment=<protocol> seed=<s>``, in ``<sweeps>/<name>/seed<s>``; a rerun in the
 finished jobs), then its small records are copied to ``<out>/<name>/runs/seed<s>/`` (results,
 training records, configs; no checkpoints or frames), the seed's wall and CPU time are added to
 ``<out>/<name>/cost.csv``, and ``python -m dabi_exp.table`` re-makes ``summary.csv``,
-``comparisons.csv`` (and ``floor_tests.csv`` where a floor ran), ``table2.*`` and the plots in ``<out>/<name>/`` from the archive alone. A seed
-already in cost.csv with every job tabled is skipped, so the command can be stopped and rerun;
-a seed's archived finished jobs are first restored into its sweep dir wherever they lack results,
-so in a fresh clone (no ``outputs/``) too only the unfinished jobs run (not with ``--force``).
+``comparisons.csv`` (and ``floor_tests.csv`` where a floor ran), ``table2.*`` and the plots in
+``<out>/<name>/`` from the archive alone. A seed already in cost.csv with every job tabled is
+skipped, so the command can be stopped and rerun; a seed's archived finished jobs are first
+restored into its sweep dir wherever they lack results, so in a fresh clone (no ``outputs/``) too
+only the unfinished jobs run (not with ``--force``).
 
 A seed can also be run in parts, to fit a session: ``--methods downsample forward`` runs only the
 first methods of the protocol's sweep (a prefix, in its order, so every job lands in the dir the

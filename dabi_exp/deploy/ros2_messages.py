@@ -15,8 +15,6 @@ import numpy as np
 
 from dabi_exp.formats.raw_image import RAW_ENCODINGS, raw_image_pixels
 
-ENCODINGS = RAW_ENCODINGS  # what the node accepts: every raw layout the converter reads
-
 
 def stamp_seconds(sec: int, nanosec: int) -> float:
     """A ``builtin_interfaces/Time`` as seconds on the robot clock."""
@@ -46,7 +44,7 @@ def frame_from_image(height: int, width: int, encoding: str, step: int, data, si
     short buffer, or a size other than the policy's ``size`` (H, W): send frames at the size the
     training recordings hold (the server refuses any other)."""
     h, w = int(height), int(width)
-    if encoding in ENCODINGS and (h, w) != tuple(size):
+    if encoding in RAW_ENCODINGS and (h, w) != tuple(size):  # an unknown encoding is named first
         raise ValueError(f"Image: {h}x{w}, the policy takes {size[0]}x{size[1]}; publish the camera at the "
                          "recordings' size")
     try:

@@ -93,7 +93,8 @@ class BiActLightningModule(PolicyModule):
                                 n_cameras=len(self.camera_names), aux_dim=int(aux_dim), oracle_dim=int(oracle_dim))
         if not cfg.equal_action_weights or cfg.torque_contact_weight:
             # model.action_weights over the quantity blocks, made once (the contact weight's base too)
-            self.register_buffer("action_weight", per_action_element(cfg, cfg.action_weights), persistent=False)
+            self.register_buffer("action_weight", per_action_element(cfg, cfg.action_weights),
+                                 persistent=False)
         if cfg.torque_contact_weight:  # which action elements are leader torques
             self.register_buffer("torque_mask", per_action_element(cfg, {q: float(q == "torque") for q in
                                                                         STATE_QUANTITIES}), persistent=False)

@@ -365,8 +365,8 @@ def build_collection(runs: list[Run], problems: list[str] | None = None,
             ci_high_pct=100.0 * hi,
             paper_total_pct=paper_total,
         )
+    results_by_method = {m: [r.data for r in runs if r.method == m] for m in methods}
     # a floor is a method whose results name the baseline they are (blind replay does)
-    floors = [m for m in methods if any(r.data.get("baseline") for r in runs if r.method == m)]
-    col.statistics = seed_statistics({m: [r.data for r in runs if r.method == m] for m in methods},
-                                     floors=floors)
+    floors = [m for m, results in results_by_method.items() if any(d.get("baseline") for d in results)]
+    col.statistics = seed_statistics(results_by_method, floors=floors)
     return col

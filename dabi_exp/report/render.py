@@ -3,8 +3,8 @@
 One module per format writes its text or bytes: :mod:`.render_md` (table2.md), :mod:`.render_csv`
 (table2.csv), :mod:`.render_tex` (table2.tex), :mod:`.render_png` (table2.png), all taking their
 cells from :mod:`.render_parts`; summary.csv / comparisons.csv / floor_tests.csv / seeds.png come
-from :mod:`.seeds` and :mod:`.plots`, the budget curve from :mod:`.checkpoints`. This module writes them all
-(:func:`write_tables`) and keeps the names callers import from ``dabi_exp.report.render``.
+from :mod:`.seeds` and :mod:`.plots`, the budget curve from :mod:`.checkpoints`. This module
+writes them all (:func:`write_tables`) and keeps the names callers import from ``dabi_exp.report.render``.
 
 Every file is written atomically (tmp file + os.replace), so a reader (or a second writer, e.g.
 two sweep jobs finishing together) never sees a half-written table.

@@ -125,9 +125,9 @@ COMPARISONS_NOTE = (
 FLOOR_TESTS_NOTE = (
     "Each trained method against the floor on the same scenes: the method's trials at the seeds "
     "both have, pooled, against the floor's distinct scenes there (each counted once: blind replay "
-    "gives the same trial at every seed); p = one-sided Fisher exact test that the method's full-task rate exceeds the "
-    "floor's, p (Holm) = Holm-adjusted over the rows; the floor is beaten on these trials at "
-    "p (Holm) < 0.05. It speaks for these checkpoints on these trials, not for another training "
+    "gives the same trial at every seed); p = one-sided Fisher exact test that the method's "
+    "full-task rate exceeds the floor's, p (Holm) = Holm-adjusted over the rows; the floor is "
+    "beaten on these trials at p (Holm) < 0.05. It speaks for these checkpoints on these trials, not for another training "
     "seed (that is the paired comparison over seeds). Numbers as in floor_tests.csv."
 )
 

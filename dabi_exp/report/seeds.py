@@ -27,7 +27,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 from dabi_exp.report import statistics as st
@@ -120,15 +120,19 @@ class SeedStatistics:
     floor_tests: list[FloorTest] = field(default_factory=list)
 
 
+def full_task_outcomes(results: dict) -> Iterator[tuple[str, int, dict, bool]]:
+    """(object, index, trial, full-task success) for every trial of every object of one
+    results.json; stages are cumulative, so the last one is the whole task."""
+    last = result_stages(results)[-1]
+    for entry in results["objects"]:
+        for i, trial in enumerate(entry["trials"]):
+            yield entry["object"], i, trial, bool(trial["stages"][last])
+
+
 def full_task_counts(results: dict) -> tuple[int, int]:
     """(full-task successes, trials) over every object of one results.json."""
-    last = result_stages(results)[-1]  # stages are cumulative: the last one is the whole task
-    k = n = 0
-    for entry in results["objects"]:
-        for trial in entry["trials"]:
-            k += bool(trial["stages"][last])
-            n += 1
-    return k, n
+    outcomes = [ok for *_, ok in full_task_outcomes(results)]
+    return sum(outcomes), len(outcomes)
 
 
 def seed_counts(results: Iterable[dict]) -> list[SeedCount]:
@@ -183,28 +187,20 @@ def scene_outcomes(results: Iterable[dict], seeds: Iterable[int]) -> tuple[int, 
     wanted = set(seeds)
     seen: dict[tuple, bool] = {}
     for data in sorted(results, key=lambda d: int(d["seed"])):
-        if int(data["seed"]) not in wanted:
-            continue
-        last = result_stages(data)[-1]
-        for entry in data["objects"]:
-            for i, trial in enumerate(entry["trials"]):
-                scene = (entry["object"], trial.get("seed", (int(data["seed"]), i)))
-                seen.setdefault(scene, bool(trial["stages"][last]))
+        if int(data["seed"]) in wanted:
+            for obj, i, trial, ok in full_task_outcomes(data):
+                seen.setdefault((obj, trial.get("seed", (int(data["seed"]), i))), ok)
     return sum(seen.values()), len(seen)
 
 
 def floor_test(method: MethodSeeds, floor: str, floor_results: list[dict]) -> FloorTest:
     """``method``'s trials at the seeds it shares with the floor, pooled, against the floor's
     distinct scenes at those seeds (:func:`scene_outcomes`); p_holm left for :func:`seed_statistics`."""
-    from scipy.stats import fisher_exact
-
     common = sorted(set(method.seeds) & {int(d["seed"]) for d in floor_results})
     k = sum(method.count(s).successes for s in common)
     n = sum(method.count(s).trials for s in common)
     kf, nf = scene_outcomes(floor_results, common)
-    p = math.nan
-    if n and nf:
-        p = float(fisher_exact([[k, n - k], [kf, nf - kf]], alternative="greater").pvalue)
+    p = st.one_sided_fisher(k, n, kf, nf)
     return FloorTest(method=method.method, floor=floor, seeds=common, successes=k, trials=n,
                      floor_successes=kf, floor_trials=nf, p_value=p)
 

@@ -8,6 +8,8 @@ narrower than the seed-to-seed spread. Everything here therefore resamples or pe
   bootstrap over seeds, then over the trials of each drawn seed;
 - :func:`sign_flip_test`: the two-sided paired sign-flip permutation test over seeds
   (``scipy.stats.permutation_test``, exact up to :data:`MAX_EXACT_SEEDS` seeds, sampled beyond);
+- :func:`one_sided_fisher`: whether one pooled rate exceeds another (``scipy.stats.fisher_exact``),
+  for a trained method against a floor on the same scenes, where no seed is resampled;
 - :func:`holm`: Holm's step-down adjustment over a family of p-values;
 - :func:`smallest_holm_p` / :func:`seeds_to_resolve`: the floor the seed count puts under those
   p-values, so a table can say in advance whether any pair can be resolved at all;
@@ -148,6 +150,17 @@ def sign_flip_test(differences: Sequence[float], *, rng: np.random.Generator | N
         n_resamples=2**n if exact else int(n_resamples), alternative="two-sided", rng=rng,
     )
     return (min(1.0, float(res.pvalue)), exact)
+
+
+def one_sided_fisher(successes: int, trials: int, floor_successes: int, floor_trials: int) -> float:
+    """One-sided Fisher exact p that ``successes / trials`` exceeds ``floor_successes /
+    floor_trials`` (nan when either side has no trials)."""
+    if not trials or not floor_trials:
+        return math.nan
+    from scipy.stats import fisher_exact
+
+    table = [[successes, trials - successes], [floor_successes, floor_trials - floor_successes]]
+    return float(fisher_exact(table, alternative="greater").pvalue)
 
 
 def holm(p_values: Sequence[float]) -> list[float]:
